@@ -1,0 +1,119 @@
+#pragma once
+// The COLMAP stages: SIFT features, matching, the incremental mapper and undistortion, run as
+// COLMAP 3.8 subprocesses (CPU only). Command lines and COLMAP's full output go to the log file
+// passed in; failures throw handrig::Error quoting the last lines of that log.
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "handrig/core/options.h"
+#include "handrig/io/colmap_model.h"
+
+namespace handrig {
+
+struct FeaturesOptions {
+  int max_num_features = 8192;     // SIFT features kept per image
+  double peak_threshold = 0.004;   // SIFT DoG peak threshold; COLMAP's 0.0067 finds too few on skin
+  int first_octave = -1;           // -1 upsamples once: more features on small images
+  bool domain_size_pooling = false;  // DSP-SIFT: better matches, several times slower on the CPU
+  bool estimate_affine_shape = false;  // affine-covariant SIFT: slower, helps at steep angles
+
+  void Describe(Fields& f);
+  void Check() const;
+};
+
+enum class MatchingMethod { kAuto, kExhaustive, kSequential };
+template <>
+struct EnumNames<MatchingMethod> {
+  static constexpr std::array<std::pair<MatchingMethod, const char*>, 3> kNames{
+      {{MatchingMethod::kAuto, "auto"},
+       {MatchingMethod::kExhaustive, "exhaustive"},
+       {MatchingMethod::kSequential, "sequential"}}};
+};
+
+struct MatchingOptions {
+  MatchingMethod method = MatchingMethod::kAuto;  // auto: exhaustive up to exhaustive_max_images
+  int exhaustive_max_images = 150;  // above this, auto switches to sequential matching
+  int sequential_overlap = 20;      // sequential: each image is matched with this many next ones
+  bool guided_matching = true;      // re-match guided by the two-view geometry: more inliers
+  double max_ratio = 0.8;           // Lowe's ratio test
+  int min_num_inliers = 15;         // two-view geometries with fewer inliers are dropped
+
+  void Describe(Fields& f);
+  void Check() const;
+};
+
+enum class MapperKind { kIncremental, kGlobal };
+template <>
+struct EnumNames<MapperKind> {
+  static constexpr std::array<std::pair<MapperKind, const char*>, 2> kNames{
+      {{MapperKind::kIncremental, "incremental"}, {MapperKind::kGlobal, "global"}}};
+};
+
+struct SfmOptions {
+  MapperKind mapper = MapperKind::kIncremental;  // global: handrig's own mapper (not built yet)
+  double min_registered_fraction = 0.6;  // fewer registered images than this fails the stage
+  int init_min_num_inliers = 50;         // COLMAP default 100: too strict for hand captures
+  double init_min_tri_angle = 8;         // degrees; COLMAP default 16
+  int abs_pose_min_num_inliers = 15;     // COLMAP default 30
+  bool refine_principal_point = false;   // phone principal points are near the centre
+
+  void Describe(Fields& f);
+  void Check() const;
+};
+
+struct UndistortOptions {
+  int max_image_size = 1600;  // longest side of the undistorted images, px
+
+  void Describe(Fields& f);
+  void Check() const;
+};
+
+// One camera as ingest grouped it: SIMPLE_RADIAL with the focal prior from EXIF.
+struct CameraPrior {
+  uint32_t camera_id = 0;
+  int width = 0, height = 0;  // px
+  double focal_px = 0;
+};
+
+struct ImageEntry {
+  uint32_t image_id = 0;
+  uint32_t camera_id = 0;
+  std::string name;  // file name inside the image folder
+};
+
+// Creates a COLMAP database holding our cameras (focal marked as a trusted prior) and images, so
+// that feature extraction keeps them instead of guessing focal lengths itself.
+void CreateDatabase(const std::filesystem::path& database, const std::vector<CameraPrior>& cameras,
+                    const std::vector<ImageEntry>& images, const std::filesystem::path& log_file);
+
+struct DatabaseStats {
+  int images = 0;
+  std::map<std::string, int> keypoints_per_image;  // image name → SIFT keypoints
+  int matched_pairs = 0;                           // pairs with raw matches
+  int verified_pairs = 0;                          // pairs with a verified two-view geometry
+  double mean_inliers = 0;                         // over verified pairs
+};
+DatabaseStats ReadDatabaseStats(const std::filesystem::path& database);
+
+void ExtractFeatures(const std::filesystem::path& database, const std::filesystem::path& image_dir,
+                     const FeaturesOptions& options, int threads, const std::filesystem::path& log_file);
+
+void MatchFeatures(const std::filesystem::path& database, int num_images,
+                   const MatchingOptions& options, int threads, const std::filesystem::path& log_file);
+
+// Runs `colmap mapper` and returns the model with the most registered images. Throws Error when
+// COLMAP fails or reconstructs nothing.
+SparseModel RunIncrementalMapper(const std::filesystem::path& database,
+                                 const std::filesystem::path& image_dir,
+                                 const std::filesystem::path& scratch_dir, const SfmOptions& options,
+                                 int threads, const std::filesystem::path& log_file);
+
+// Writes the COLMAP dense workspace (images/, sparse/) into out_dir.
+void UndistortImages(const std::filesystem::path& image_dir, const std::filesystem::path& sparse_dir,
+                     const std::filesystem::path& out_dir, const UndistortOptions& options,
+                     const std::filesystem::path& log_file);
+
+}  // namespace handrig

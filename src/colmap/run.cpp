@@ -1,0 +1,97 @@
+#include <algorithm>
+
+#include "handrig/colmap/colmap.h"
+#include "handrig/core/error.h"
+#include "handrig/core/log.h"
+#include "handrig/core/subprocess.h"
+
+namespace handrig {
+
+namespace {
+
+std::string Num(double v) { return FormatDouble(v); }
+std::string Flag(bool v) { return v ? "1" : "0"; }
+
+void RunColmap(const std::vector<std::string>& args, const std::string& hint,
+               const std::filesystem::path& log_file) {
+  std::vector<std::string> argv = {"colmap"};
+  argv.insert(argv.end(), args.begin(), args.end());
+  RequireSuccess(RunProcess(argv, log_file), "colmap " + args.front(), hint, log_file);
+}
+
+}  // namespace
+
+void ExtractFeatures(const std::filesystem::path& database, const std::filesystem::path& image_dir,
+                     const FeaturesOptions& o, int threads, const std::filesystem::path& log_file) {
+  RunColmap({"feature_extractor", "--database_path", database.string(), "--image_path",
+             image_dir.string(), "--SiftExtraction.use_gpu", "0", "--SiftExtraction.num_threads",
+             std::to_string(threads), "--SiftExtraction.max_num_features",
+             std::to_string(o.max_num_features), "--SiftExtraction.peak_threshold",
+             Num(o.peak_threshold), "--SiftExtraction.first_octave", std::to_string(o.first_octave),
+             "--SiftExtraction.domain_size_pooling", Flag(o.domain_size_pooling),
+             "--SiftExtraction.estimate_affine_shape", Flag(o.estimate_affine_shape)},
+            "see the log; a damaged image or too little memory are the usual causes", log_file);
+}
+
+void MatchFeatures(const std::filesystem::path& database, int num_images, const MatchingOptions& o,
+                   int threads, const std::filesystem::path& log_file) {
+  const bool sequential =
+      o.method == MatchingMethod::kSequential ||
+      (o.method == MatchingMethod::kAuto && num_images > o.exhaustive_max_images);
+  std::vector<std::string> args = {
+      sequential ? "sequential_matcher" : "exhaustive_matcher",
+      "--database_path", database.string(), "--SiftMatching.use_gpu", "0",
+      "--SiftMatching.num_threads", std::to_string(threads), "--SiftMatching.guided_matching",
+      Flag(o.guided_matching), "--SiftMatching.max_ratio", Num(o.max_ratio),
+      "--SiftMatching.min_num_inliers", std::to_string(o.min_num_inliers)};
+  if (sequential) {
+    // No vocabulary tree offline, so no loop detection: a wide overlap closes the loop instead.
+    args.insert(args.end(), {"--SequentialMatching.overlap", std::to_string(o.sequential_overlap),
+                             "--SequentialMatching.quadratic_overlap", "1",
+                             "--SequentialMatching.loop_detection", "0"});
+  }
+  spdlog::info("matching: {} matching of {} images", sequential ? "sequential" : "exhaustive",
+               num_images);
+  RunColmap(args, "see the log", log_file);
+}
+
+SparseModel RunIncrementalMapper(const std::filesystem::path& database,
+                                 const std::filesystem::path& image_dir,
+                                 const std::filesystem::path& scratch_dir, const SfmOptions& o,
+                                 int threads, const std::filesystem::path& log_file) {
+  std::filesystem::create_directories(scratch_dir);
+  RunColmap({"mapper", "--database_path", database.string(), "--image_path", image_dir.string(),
+             "--output_path", scratch_dir.string(), "--Mapper.num_threads", std::to_string(threads),
+             "--Mapper.init_min_num_inliers", std::to_string(o.init_min_num_inliers),
+             "--Mapper.init_min_tri_angle", Num(o.init_min_tri_angle),
+             "--Mapper.abs_pose_min_num_inliers", std::to_string(o.abs_pose_min_num_inliers),
+             "--Mapper.ba_refine_principal_point", Flag(o.refine_principal_point),
+             "--Mapper.min_model_size", "3", "--Mapper.multiple_models", "1"},
+            "see the log", log_file);
+  // COLMAP writes one numbered folder per model it found; keep the largest.
+  SparseModel best;
+  for (const auto& entry : std::filesystem::directory_iterator(scratch_dir)) {
+    if (!entry.is_directory()) continue;
+    SparseModel model = ReadSparseModel(entry.path());
+    spdlog::debug("mapper model {}: {} images", entry.path().filename().string(),
+                  model.images.size());
+    if (model.images.size() > best.images.size()) best = std::move(model);
+  }
+  if (best.images.empty())
+    throw Error("colmap mapper reconstructed nothing",
+                "no pair of photos had enough matches to start a reconstruction",
+                "take more photos with more overlap (about 10 degrees between neighbours) and put "
+                "a patterned cloth or newspaper under the hand");
+  return best;
+}
+
+void UndistortImages(const std::filesystem::path& image_dir, const std::filesystem::path& sparse_dir,
+                     const std::filesystem::path& out_dir, const UndistortOptions& o,
+                     const std::filesystem::path& log_file) {
+  RunColmap({"image_undistorter", "--image_path", image_dir.string(), "--input_path",
+             sparse_dir.string(), "--output_path", out_dir.string(), "--output_type", "COLMAP",
+             "--max_image_size", std::to_string(o.max_image_size)},
+            "see the log", log_file);
+}
+
+}  // namespace handrig
