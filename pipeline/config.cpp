@@ -1,0 +1,118 @@
+#include "pipeline/config.h"
+
+#include <yaml-cpp/yaml.h>
+
+#include <algorithm>
+
+#include "handrig/core/error.h"
+
+namespace handrig {
+
+const std::vector<std::string>& ConfigSections() {
+  static const std::vector<std::string> sections = {"ingest", "features", "matching", "sfm",
+                                                    "undistort"};
+  return sections;
+}
+
+std::vector<Field> Config::SectionFields(std::string_view section) {
+  if (section == "ingest") return FieldsOf(ingest);
+  if (section == "features") return FieldsOf(features);
+  if (section == "matching") return FieldsOf(matching);
+  if (section == "sfm") return FieldsOf(sfm);
+  if (section == "undistort") return FieldsOf(undistort);
+  return {};
+}
+
+void Config::Check() const {
+  ingest.Check();
+  features.Check();
+  matching.Check();
+  sfm.Check();
+  undistort.Check();
+}
+
+namespace {
+
+std::string KnownKeys(const std::vector<Field>& fields) {
+  std::string out;
+  for (const Field& f : fields) out += (out.empty() ? "" : ", ") + f.name;
+  return out;
+}
+
+void SetField(Config* config, const std::string& section, const std::string& key,
+              std::string_view value, const std::string& where) {
+  const auto& sections = ConfigSections();
+  if (std::find(sections.begin(), sections.end(), section) == sections.end()) {
+    std::string known;
+    for (const auto& s : sections) known += (known.empty() ? "" : ", ") + s;
+    throw InputError(where + ": unknown option section '" + section + "'",
+                     "sections with options: " + known);
+  }
+  auto fields = config->SectionFields(section);
+  for (Field& f : fields) {
+    if (f.name != key) continue;
+    try {
+      f.set(value);
+    } catch (const InputError& e) {
+      throw InputError(where + ": " + section + "." + key + ": cannot read '" + std::string(value) +
+                           "'",
+                       e.why());
+    }
+    return;
+  }
+  throw InputError(where + ": unknown option '" + section + "." + key + "'",
+                   "options of " + section + ": " + KnownKeys(fields));
+}
+
+}  // namespace
+
+void LoadConfigFile(const std::filesystem::path& path, Config* config) {
+  YAML::Node root;
+  try {
+    root = YAML::LoadFile(path.string());
+  } catch (const YAML::Exception& e) {
+    throw InputError("cannot read config file " + path.string(), e.what(),
+                     "configs/default.yaml shows the format");
+  }
+  if (root.IsNull()) return;
+  if (!root.IsMap())
+    throw InputError("config file " + path.string() + " is not a map of sections",
+                     "expected `section:` lines with `key: value` entries below them");
+  for (const auto& section : root) {
+    const std::string name = section.first.as<std::string>();
+    if (!section.second.IsMap() && !section.second.IsNull())
+      throw InputError(path.string() + ": section '" + name + "' is not a map");
+    for (const auto& entry : section.second) {
+      if (!entry.second.IsScalar())
+        throw InputError(path.string() + ": " + name + "." + entry.first.as<std::string>() +
+                         " must be a single value");
+      SetField(config, name, entry.first.as<std::string>(), entry.second.Scalar(), path.string());
+    }
+  }
+}
+
+void ApplyAssignment(std::string_view assignment, Config* config) {
+  const auto eq = assignment.find('=');
+  const auto dot = assignment.substr(0, eq).find('.');
+  if (eq == std::string_view::npos || dot == std::string_view::npos)
+    throw InputError("--set " + std::string(assignment) + ": expected section.key=value",
+                     "for example --set features.max_num_features=16000");
+  SetField(config, std::string(assignment.substr(0, dot)),
+           std::string(assignment.substr(dot + 1, eq - dot - 1)), assignment.substr(eq + 1),
+           "--set");
+}
+
+std::string DumpConfig(Config& config) {
+  std::string out = "# handrig effective configuration (written by the last run)\n";
+  for (const auto& section : ConfigSections()) {
+    out += section + ":\n";
+    for (const Field& f : config.SectionFields(section)) {
+      std::string value = f.get();
+      if (f.type == "string") value = "\"" + value + "\"";
+      out += "  " + f.name + ": " + value + "  # " + f.doc + " (" + f.type + ")\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace handrig

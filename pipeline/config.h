@@ -1,0 +1,39 @@
+#pragma once
+// The effective configuration: one options section per stage, named after the stage.
+// Precedence, lowest first: built-in defaults, WS/config.yaml (the last run's effective config),
+// `-c FILE`, `--set section.key=value`. The result is dumped back to WS/config.yaml.
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "handrig/colmap/colmap.h"
+#include "handrig/core/options.h"
+#include "handrig/ingest/ingest.h"
+
+namespace handrig {
+
+struct Config {
+  IngestOptions ingest;
+  FeaturesOptions features;
+  MatchingOptions matching;
+  SfmOptions sfm;
+  UndistortOptions undistort;
+
+  // The fields of a stage's section; empty for a stage without options.
+  std::vector<Field> SectionFields(std::string_view section);
+  void Check() const;
+};
+
+// Names of the sections that have options, in pipeline order.
+const std::vector<std::string>& ConfigSections();
+
+// Reads a YAML file of `section: {key: value}` maps into `config`. Unknown sections or keys and
+// malformed values throw InputError naming the file and the key.
+void LoadConfigFile(const std::filesystem::path& path, Config* config);
+// Applies one `section.key=value` assignment.
+void ApplyAssignment(std::string_view assignment, Config* config);
+// The whole config as commented YAML.
+std::string DumpConfig(Config& config);
+
+}  // namespace handrig

@@ -1,0 +1,74 @@
+// handrig: photos of a hand → a textured, rigged, skinned glTF hand. The command-line front end.
+#include <CLI/CLI.hpp>
+
+#include "handrig/core/error.h"
+#include "handrig/core/log.h"
+#include "pipeline/driver.h"
+#include "pipeline/stages.h"
+
+namespace {
+
+using handrig::DriverOptions;
+
+void AddRunFlags(CLI::App* cmd, DriverOptions* o) {
+  cmd->add_option("-w,--workspace", o->workspace, "workspace folder (created when missing)")
+      ->required();
+  cmd->add_option("-c,--config", o->config_file, "YAML config file (see configs/)")
+      ->check(CLI::ExistingFile);
+  cmd->add_option("--set", o->assignments, "override one option: section.key=value (repeatable)");
+  cmd->add_option("--threads", o->threads, "worker threads (default: all cores)");
+}
+
+int Fail(const handrig::Error& e, int code) {
+  spdlog::error("{}", e.what());
+  if (!e.why().empty()) spdlog::error("  why: {}", e.why());
+  if (!e.hint().empty()) spdlog::error("  what to do: {}", e.hint());
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"handrig: photos of a hand -> a textured, rigged, skinned glTF hand"};
+  app.require_subcommand(1);
+  bool verbose = false;
+  app.add_flag("-v,--verbose", verbose, "debug output on the terminal");
+
+  DriverOptions run;
+  auto* pipeline = app.add_subcommand("run-pipeline", "run every stage that is not up to date");
+  pipeline->add_option("photos", run.photos_dir, "folder of photos (default: the workspace's)");
+  AddRunFlags(pipeline, &run);
+  pipeline->add_option("--from", run.from, "re-run this stage and everything after it");
+  pipeline->add_option("--to", run.to, "stop after this stage");
+
+  std::string stage_name;
+  auto* stage = app.add_subcommand("run-stage", "run one stage from the cached outputs before it");
+  stage->add_option("stage", stage_name, "stage name: " + handrig::PipelineStages().Names())->required();
+  AddRunFlags(stage, &run);
+
+  std::filesystem::path status_ws;
+  auto* status = app.add_subcommand("status", "which stages are done, stale or failed");
+  status->add_option("-w,--workspace", status_ws, "workspace folder")->required();
+
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : 2;
+  }
+  handrig::InitLogging(verbose);
+  try {
+    const handrig::StageTable& stages = handrig::PipelineStages();
+    if (*pipeline) return handrig::RunPipeline(stages, run);
+    if (*stage) return handrig::RunSingleStage(stages, stage_name, run);
+    if (*status) return handrig::PrintStatus(stages, status_ws);
+  } catch (const handrig::InputError& e) {
+    return Fail(e, 2);
+  } catch (const handrig::Error& e) {
+    return Fail(e, 3);
+  } catch (const std::exception& e) {
+    spdlog::error("{}", e.what());
+    return 3;
+  }
+  return 0;
+}

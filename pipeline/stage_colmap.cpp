@@ -1,0 +1,148 @@
+// The stages that run COLMAP: features, matching, sfm, undistort.
+#include <algorithm>
+#include <set>
+
+#include "handrig/colmap/colmap.h"
+#include "handrig/core/error.h"
+#include "handrig/core/files.h"
+#include "handrig/core/log.h"
+#include "handrig/io/colmap_model.h"
+#include "pipeline/stages.h"
+
+namespace handrig {
+
+namespace {
+
+// The used images of ingest, in images.json order, with COLMAP ids 1..N.
+struct IngestedSet {
+  std::vector<CameraPrior> cameras;
+  std::vector<ImageEntry> images;
+  std::map<std::string, std::string> source_of;  // output name → the user's file
+};
+
+IngestedSet LoadIngested(const StageContext& ctx) {
+  const IngestSummary ingest = FromJson(ReadJson(ctx.In("images.json")));
+  IngestedSet set;
+  std::map<uint32_t, CameraPrior> cameras;
+  for (const IngestRecord& r : ingest.records) {
+    if (r.fate != ImageFate::kUsed) continue;
+    const auto camera_id = static_cast<uint32_t>(r.camera_id);
+    cameras[camera_id] = {camera_id, r.width, r.height, r.focal_px};
+    set.images.push_back({static_cast<uint32_t>(set.images.size() + 1), camera_id, r.output_name});
+    set.source_of[r.output_name] = r.source.filename().string();
+  }
+  for (const auto& [id, camera] : cameras) set.cameras.push_back(camera);
+  return set;
+}
+
+int Median(std::vector<int> values) {
+  if (values.empty()) return 0;
+  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
+  return values[values.size() / 2];
+}
+
+}  // namespace
+
+StageResult RunFeaturesStage(StageContext& ctx) {
+  const IngestedSet set = LoadIngested(ctx);
+  const auto database = ctx.Out("colmap/features.db");
+  CreateDatabase(database, set.cameras, set.images, ctx.log_file);
+  ExtractFeatures(database, ctx.In("images"), ctx.config->features, ctx.threads, ctx.log_file);
+
+  const DatabaseStats stats = ReadDatabaseStats(database);
+  std::vector<int> counts;
+  std::vector<std::string> weak;
+  for (const auto& [name, n] : stats.keypoints_per_image) {
+    counts.push_back(n);
+    if (n < 300) weak.push_back(name);
+  }
+  if (!weak.empty())
+    spdlog::warn("features: {} photos have fewer than 300 features (blurred or textureless?): {}",
+                 weak.size(), fmt::join(weak, ", "));
+  const int median = Median(counts);
+  const int lowest = counts.empty() ? 0 : *std::min_element(counts.begin(), counts.end());
+  StageResult result;
+  result.summary = {{"images", stats.images},
+                    {"median_features", median},
+                    {"min_features", lowest},
+                    {"weak_images", weak}};
+  result.line = fmt::format("{} images, median {} features (min {})", stats.images, median, lowest);
+  return result;
+}
+
+StageResult RunMatchingStage(StageContext& ctx) {
+  const auto database = ctx.Out("colmap/database.db");
+  std::filesystem::copy_file(ctx.In("colmap/features.db"), database,
+                             std::filesystem::copy_options::overwrite_existing);
+  const IngestedSet set = LoadIngested(ctx);
+  MatchFeatures(database, static_cast<int>(set.images.size()), ctx.config->matching, ctx.threads,
+                ctx.log_file);
+  const DatabaseStats stats = ReadDatabaseStats(database);
+  StageResult result;
+  result.summary = {{"matched_pairs", stats.matched_pairs},
+                    {"verified_pairs", stats.verified_pairs},
+                    {"mean_inliers", stats.mean_inliers}};
+  result.line = fmt::format("{} verified pairs of {} matched, {:.0f} inliers on average",
+                            stats.verified_pairs, stats.matched_pairs, stats.mean_inliers);
+  return result;
+}
+
+StageResult RunSfmStage(StageContext& ctx) {
+  const SfmOptions& options = ctx.config->sfm;
+  if (options.mapper == MapperKind::kGlobal)
+    throw InputError("sfm.mapper=global is not built yet",
+                     "handrig's own global mapper is a later issue",
+                     "use --set sfm.mapper=incremental (the default)");
+  const IngestedSet set = LoadIngested(ctx);
+  const SparseModel model =
+      RunIncrementalMapper(ctx.In("colmap/database.db"), ctx.In("images"), ctx.tmp / "mapper",
+                           options, ctx.threads, ctx.log_file);
+
+  std::vector<std::string> unregistered;
+  std::set<std::string> registered_names;
+  for (const auto& [id, image] : model.images) registered_names.insert(image.name);
+  for (const ImageEntry& i : set.images)
+    if (!registered_names.count(i.name)) unregistered.push_back(set.source_of.at(i.name));
+  const int total = static_cast<int>(set.images.size());
+  const int registered = static_cast<int>(model.images.size());
+  const double fraction = total > 0 ? double(registered) / total : 0;
+  if (fraction < options.min_registered_fraction)
+    throw Error(fmt::format("only {} of {} photos could be placed ({:.0f} %, need {:.0f} %)",
+                            registered, total, 100 * fraction,
+                            100 * options.min_registered_fraction),
+                "not placed: " + fmt::format("{}", fmt::join(unregistered, ", ")) +
+                    ". The usual causes: too little overlap between neighbouring photos, a "
+                    "textureless background, blur, or a hand that moved between photos",
+                "put a newspaper or patterned cloth under the hand, keep the hand still, and take "
+                "a photo every 10-15 degrees all around it");
+  if (!unregistered.empty())
+    spdlog::warn("sfm: {} photos not placed: {}", unregistered.size(), fmt::join(unregistered, ", "));
+
+  WriteSparseModelBinary(ctx.Out("sparse/cameras.bin").parent_path(), model);
+  StageResult result;
+  result.summary = {{"registered", registered},
+                    {"total", total},
+                    {"registered_fraction", fraction},
+                    {"points", model.points.size()},
+                    {"mean_reprojection_error_px", model.MeanReprojectionError()},
+                    {"mean_track_length", model.MeanTrackLength()},
+                    {"unregistered", unregistered},
+                    {"mapper", EnumToString(options.mapper)}};
+  result.line = fmt::format("{}/{} images registered, {} points, {:.2f} px mean reprojection error",
+                            registered, total, model.points.size(), model.MeanReprojectionError());
+  return result;
+}
+
+StageResult RunUndistortStage(StageContext& ctx) {
+  const auto dense = ctx.tmp / "dense";
+  UndistortImages(ctx.In("images"), ctx.In("sparse"), dense, ctx.config->undistort, ctx.log_file);
+  const SparseModel model = ReadSparseModel(dense / "sparse");
+  int max_side = 0;
+  for (const auto& [id, camera] : model.cameras) max_side = std::max({max_side, camera.width, camera.height});
+  StageResult result;
+  result.summary = {{"images", model.images.size()}, {"max_side_px", max_side}};
+  result.line = fmt::format("{} undistorted images, up to {} px", model.images.size(), max_side);
+  return result;
+}
+
+}  // namespace handrig

@@ -1,0 +1,64 @@
+#include "pipeline/stages.h"
+
+#include "handrig/core/error.h"
+
+namespace handrig {
+
+std::filesystem::path StageContext::Out(const std::string& relative) const {
+  const auto path = tmp / relative;
+  std::filesystem::create_directories(path.parent_path());
+  return path;
+}
+
+StageTable::StageTable(std::vector<StageDef> stages) : stages_(std::move(stages)) {
+  for (size_t i = 0; i < stages_.size(); ++i)
+    for (const std::string& input : stages_[i].inputs)
+      HR_CHECK(Index(input) >= 0 && Index(input) < static_cast<int>(i),
+               "stage " + stages_[i].name + " reads " + input + ", which must come before it");
+}
+
+const StageDef* StageTable::Find(const std::string& name) const {
+  const int i = Index(name);
+  return i < 0 ? nullptr : &stages_[i];
+}
+
+int StageTable::Index(const std::string& name) const {
+  for (size_t i = 0; i < stages_.size(); ++i)
+    if (stages_[i].name == name) return static_cast<int>(i);
+  return -1;
+}
+
+std::string StageTable::Names() const {
+  std::string out;
+  for (const StageDef& s : stages_) out += (out.empty() ? "" : ", ") + s.name;
+  return out;
+}
+
+bool StageTable::DependsOn(const StageDef& stage, const StageDef& other) const {
+  for (const std::string& input : stage.inputs)
+    if (input == other.name || DependsOn(*Find(input), other)) return true;
+  return false;
+}
+
+const StageTable& PipelineStages() {
+  static const StageTable stages({
+      {"ingest", 1, {}, {"images", "images.json"}, RunIngestStage},
+      {"features", 1, {"ingest"}, {"colmap/features.db"}, RunFeaturesStage},
+      {"matching", 1, {"ingest", "features"}, {"colmap/database.db"}, RunMatchingStage},
+      {"sfm", 1, {"ingest", "matching"}, {"sparse"}, RunSfmStage},
+      {"undistort", 1, {"ingest", "sfm"}, {"dense/images", "dense/sparse"}, RunUndistortStage},
+      {"keypoints2d", 1, {"undistort"}, {"keypoints/2d.json"}, {}},
+      {"mvs", 1, {"undistort"}, {"dense/stereo"}, {}},
+      {"fusion", 1, {"undistort", "mvs"}, {"dense/fused.ply", "dense/fused.ply.vis"}, {}},
+      {"keypoints3d", 1, {"undistort", "keypoints2d", "mvs"}, {"keypoints/joints3d.json"}, {}},
+      {"segment", 1, {"fusion", "keypoints3d", "mvs"}, {"segment"}, {}},
+      {"mesh", 1, {"segment", "fusion"}, {"mesh"}, {}},
+      {"skeleton", 1, {"mesh", "keypoints3d"}, {"rig/skeleton.json"}, {}},
+      {"skin", 1, {"mesh", "skeleton"}, {"rig/weights.bin"}, {}},
+      {"texture", 1, {"mesh", "undistort", "segment"}, {"texture"}, {}},
+      {"export", 1, {"mesh", "skeleton", "skin", "texture"}, {"out"}, {}},
+  });
+  return stages;
+}
+
+}  // namespace handrig

@@ -1,0 +1,64 @@
+#pragma once
+// The stage table (DESIGN.md §2). A stage reads files that earlier stages wrote under WS and
+// writes its own outputs under ctx.tmp; the driver moves them into WS only when the stage succeeds.
+#include <filesystem>
+#include <functional>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "pipeline/config.h"
+
+namespace handrig {
+
+struct StageContext {
+  std::filesystem::path workspace;   // WS: read inputs here
+  std::filesystem::path tmp;         // WS/.tmp/<stage>: write outputs here, same relative paths
+  std::filesystem::path log_file;    // WS/logs/<stage>.log: COLMAP output goes here too
+  std::filesystem::path photos_dir;  // the user's photos (ingest only)
+  const Config* config = nullptr;
+  int threads = 1;
+
+  std::filesystem::path In(const std::string& relative) const { return workspace / relative; }
+  std::filesystem::path Out(const std::string& relative) const;  // creates parent folders
+};
+
+struct StageResult {
+  nlohmann::json summary = nlohmann::json::object();  // counts and metrics, kept in the manifest
+  std::string line;                                   // one human line: "24 images, 1 camera"
+};
+
+struct StageDef {
+  std::string name;
+  int version = 1;                   // bump when the stage's code changes what it writes
+  std::vector<std::string> inputs;   // stages whose outputs it reads
+  std::vector<std::string> outputs;  // relative to WS
+  std::function<StageResult(StageContext&)> run;  // empty: not implemented yet
+};
+
+// Stages in run order: every stage comes after the stages it reads.
+class StageTable {
+ public:
+  explicit StageTable(std::vector<StageDef> stages);
+  const std::vector<StageDef>& all() const { return stages_; }
+  const StageDef* Find(const std::string& name) const;  // nullptr when unknown
+  int Index(const std::string& name) const;             // -1 when unknown
+  std::string Names() const;                            // "ingest, features, ..."
+  // True when `stage` reads the outputs of `other`, directly or through other stages.
+  bool DependsOn(const StageDef& stage, const StageDef& other) const;
+
+ private:
+  std::vector<StageDef> stages_;
+};
+
+// handrig's pipeline (DESIGN.md §2).
+const StageTable& PipelineStages();
+
+// Stage functions (pipeline/stage_*.cpp).
+StageResult RunIngestStage(StageContext& ctx);
+StageResult RunFeaturesStage(StageContext& ctx);
+StageResult RunMatchingStage(StageContext& ctx);
+StageResult RunSfmStage(StageContext& ctx);
+StageResult RunUndistortStage(StageContext& ctx);
+
+}  // namespace handrig
