@@ -14,8 +14,11 @@ bool ParseBool(std::string_view s, bool* out) {
 }
 
 bool ParseInt(std::string_view s, int* out) {
-  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), *out);
-  return ec == std::errc() && ptr == s.data() + s.size() && !s.empty();
+  int value = 0;
+  auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), value);
+  if (s.empty() || ec != std::errc() || ptr != s.data() + s.size()) return false;
+  *out = value;
+  return true;
 }
 
 bool ParseDouble(std::string_view s, double* out) {
