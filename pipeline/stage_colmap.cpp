@@ -107,7 +107,7 @@ StageResult RunSfmStage(StageContext& ctx) {
   const int registered = static_cast<int>(model.images.size());
   const double fraction = total > 0 ? double(registered) / total : 0;
   if (fraction < options.min_registered_fraction)
-    throw Error(fmt::format("only {} of {} photos could be placed ({:.0f} %, need {:.0f} %)",
+    throw InputError(fmt::format("only {} of {} photos could be placed ({:.0f} %, need {:.0f} %)",
                             registered, total, 100 * fraction,
                             100 * options.min_registered_fraction),
                 "not placed: " + fmt::format("{}", fmt::join(unregistered, ", ")) +

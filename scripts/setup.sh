@@ -12,7 +12,7 @@ DEB_PACKAGES=(
   libopenmesh-dev libtinygltf-dev nlohmann-json3-dev libembree-dev libnanoflann-dev
   libmeshoptimizer-dev libexiv2-dev libheif-dev libcli11-dev libspdlog-dev libyaml-cpp-dev
   libsqlite3-dev libgtest-dev libgmock-dev libbenchmark-dev libboost-graph-dev libtbb-dev
-  blender python3-numpy
+  blender python3 python3-numpy sqlite3
 )
 MEDIAPIPE_HANDS_VERSION=0.4.1675469240
 GLTF_VALIDATOR_VERSION=2.0.0-dev.3.10

@@ -78,7 +78,7 @@ SparseModel RunIncrementalMapper(const std::filesystem::path& database,
     if (model.images.size() > best.images.size()) best = std::move(model);
   }
   if (best.images.empty())
-    throw Error("colmap mapper reconstructed nothing",
+    throw InputError("colmap mapper reconstructed nothing",
                 "no pair of photos had enough matches to start a reconstruction",
                 "take more photos with more overlap (about 10 degrees between neighbours) and put "
                 "a patterned cloth or newspaper under the hand");

@@ -1,19 +1,18 @@
 #include "handrig/core/subprocess.h"
 
 #include <fcntl.h>
-#include <spawn.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <csignal>
 #include <cstring>
 #include <deque>
 #include <fstream>
 
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
-
-extern char** environ;
 
 namespace handrig {
 
@@ -70,21 +69,29 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const std::filesy
   const int fd = open(log_file.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) throw Error("cannot open log file " + log_file.string(), std::strerror(errno));
 
-  posix_spawn_file_actions_t actions;
-  posix_spawn_file_actions_init(&actions);
-  posix_spawn_file_actions_addopen(&actions, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-  posix_spawn_file_actions_adddup2(&actions, fd, STDOUT_FILENO);
-  posix_spawn_file_actions_adddup2(&actions, fd, STDERR_FILENO);
   std::vector<char*> args;
   for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
   args.push_back(nullptr);
-  pid_t pid = 0;
-  const int rc = posix_spawnp(&pid, argv[0].c_str(), &actions, nullptr, args.data(), environ);
-  posix_spawn_file_actions_destroy(&actions);
+  const pid_t parent = getpid();
+  const pid_t pid = fork();
+  if (pid < 0) {
+    close(fd);
+    throw Error("cannot start " + argv[0], std::strerror(errno));
+  }
+  if (pid == 0) {
+    // The child dies with us: a killed run must not leave COLMAP writing into the workspace.
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
+    if (getppid() != parent) _exit(127);
+    const int null_fd = open("/dev/null", O_RDONLY);
+    dup2(null_fd, STDIN_FILENO);
+    dup2(fd, STDOUT_FILENO);
+    dup2(fd, STDERR_FILENO);
+    execvp(args[0], args.data());
+    const char message[] = "handrig: cannot execute the program\n";
+    [[maybe_unused]] auto ignored = write(STDERR_FILENO, message, sizeof message - 1);
+    _exit(127);
+  }
   close(fd);
-  if (rc != 0)
-    throw Error("cannot start " + argv[0], std::strerror(rc),
-                "is it installed? scripts/setup.sh installs everything handrig needs");
 
   int status = 0;
   while (waitpid(pid, &status, 0) < 0) {
@@ -92,6 +99,9 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const std::filesy
   }
   ProcessResult result;
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+  if (result.exit_code == 127 && !ProgramExists(argv[0]))
+    throw Error("cannot start " + argv[0], "it is not installed or not on PATH",
+                "scripts/setup.sh installs everything handrig needs");
   result.tail = LastLines(log_file, tail_lines);
   spdlog::debug("{} exited with {}", argv[0], result.exit_code);
   return result;
