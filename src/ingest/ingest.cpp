@@ -1,6 +1,5 @@
 #include "handrig/ingest/ingest.h"
 
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
