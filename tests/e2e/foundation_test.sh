@@ -1,0 +1,107 @@
+#!/usr/bin/env bash
+# End-to-end test of the implemented stages (ingest → undistort) on the bundled sample capture:
+# registration and reprojection error, the cache rules, kill -9 recovery, and bad input.
+# Usage: foundation_test.sh HANDRIG SOURCE_DIR
+set -uo pipefail
+handrig=$1
+src=$2
+sample=$src/samples/hand24/images
+tmp=$(mktemp -d /tmp/handrig_e2e.XXXXXX)
+trap 'rm -rf "$tmp"' EXIT
+failures=0
+passed=0
+
+check() {  # check "description" command...
+  local what=$1; shift
+  if "$@"; then passed=$((passed + 1)); echo "ok: $what"
+  else failures=$((failures + 1)); echo "FAILED: $what"; fi
+}
+json() {  # json FILE PYTHON_EXPRESSION_ON_m
+  /usr/bin/python3 -c "import json,sys; m=json.load(open(sys.argv[1])); print($2)" "$1"
+}
+stage_lines() { grep -E "^info: [a-z0-9]+ +(ran|cached)" "$1" | awk '{print $2 "=" $3}' | tr '\n' ' '; }
+
+ws=$tmp/ws
+cfg=$src/configs/fast.yaml
+
+# 1. A full run of the implemented stages.
+"$handrig" run-pipeline "$sample" -w "$ws" -c "$cfg" >"$tmp/run1.log" 2>&1
+check "first run exits 0" test $? -eq 0
+for s in ingest features matching sfm undistort; do
+  check "$s done" test "$(json "$ws/manifest.json" "m['stages']['$s']['status']")" = done
+done
+registered=$(json "$ws/manifest.json" "m['stages']['sfm']['summary']['registered_fraction']")
+reprojection=$(json "$ws/manifest.json" "m['stages']['sfm']['summary']['mean_reprojection_error_px']")
+echo "registered fraction $registered, mean reprojection error $reprojection px"
+check ">= 95 % registered" /usr/bin/python3 -c "import sys; sys.exit(not $registered >= 0.95)"
+check "reprojection error < 1 px" /usr/bin/python3 -c "import sys; sys.exit(not $reprojection < 1.0)"
+check "dense workspace written" test -f "$ws/dense/sparse/cameras.bin"
+check "undistorted images written" test "$(ls "$ws/dense/images" | wc -l)" -ge 23
+check "not-implemented stage reported" grep -q "keypoints2d is not implemented yet" "$tmp/run1.log"
+check "no placeholder outputs" test ! -e "$ws/keypoints"
+
+# 2. A second run is all cached.
+start=$(date +%s.%N)
+"$handrig" run-pipeline "$sample" -w "$ws" -c "$cfg" >"$tmp/run2.log" 2>&1
+check "second run exits 0" test $? -eq 0
+echo "cached run: $(/usr/bin/python3 -c "print(round($(date +%s.%N) - $start, 2))") s"
+check "second run is all cached" test "$(stage_lines "$tmp/run2.log")" = \
+  "ingest=cached features=cached matching=cached sfm=cached undistort=cached "
+
+# 3. A matching option re-runs matching and what follows, nothing before.
+"$handrig" run-pipeline -w "$ws" --set matching.max_ratio=0.75 >"$tmp/run3.log" 2>&1
+check "--set run exits 0" test $? -eq 0
+check "--set matching re-runs matching, sfm, undistort only" test "$(stage_lines "$tmp/run3.log")" = \
+  "ingest=cached features=cached matching=ran sfm=ran undistort=ran "
+
+# 4. run-stage with a changed sfm option.
+"$handrig" run-stage sfm -w "$ws" --set sfm.init_min_tri_angle=6 >"$tmp/run4.log" 2>&1
+check "run-stage sfm exits 0" test $? -eq 0
+"$handrig" status -w "$ws" >"$tmp/status.log" 2>&1
+check "status shows undistort stale after run-stage sfm" grep -qE "^undistort +stale" "$tmp/status.log"
+check "status lists unimplemented stages" grep -qE "^mvs +not implemented" "$tmp/status.log"
+
+# 5. kill -9 during features, then a re-run.
+"$handrig" run-pipeline "$sample" -w "$tmp/wk" -c "$cfg" --to features >"$tmp/kill.log" 2>&1 &
+pid=$!
+for _ in $(seq 1 600); do
+  grep -q feature_extractor "$tmp/wk/logs/features.log" 2>/dev/null && break
+  sleep 0.1
+done
+sleep 1
+kill -9 $pid; wait $pid 2>/dev/null
+sleep 0.5
+check "features was interrupted mid-run" test "$(json "$tmp/wk/manifest.json" "m['stages']['features']['status']")" = running
+check "no colmap left running" bash -c "! pgrep -f 'colmap feature_extractor.*$tmp/wk' >/dev/null"
+"$handrig" run-pipeline "$sample" -w "$tmp/wk" -c "$cfg" --to features >"$tmp/kill2.log" 2>&1
+check "re-run after kill exits 0" test $? -eq 0
+check "re-run redoes features only" test "$(stage_lines "$tmp/kill2.log")" = "ingest=cached features=ran "
+check "database has keypoints for every image" test \
+  "$(sqlite3 "$tmp/wk/colmap/features.db" 'select count(*) from keypoints where rows > 0')" -ge 24
+check "no temp left behind" test ! -e "$tmp/wk/.tmp/features"
+
+# 6. Bad input: a clear message and exit 2, never a traceback.
+expect_exit2() {  # expect_exit2 "what" "message regex" PHOTOS
+  local what=$1 pattern=$2 photos=$3 out=$tmp/bad.log
+  "$handrig" run-pipeline "$photos" -w "$tmp/ws_bad_$RANDOM" -c "$cfg" >"$out" 2>&1
+  local rc=$?
+  check "$what: exit 2 (got $rc)" test $rc -eq 2
+  check "$what: says '$pattern'" grep -qE "$pattern" "$out"
+  check "$what: no crash noise" bash -c "! grep -qiE 'terminate called|Segmentation|core dumped|Aborted' '$out'"
+}
+mkdir -p "$tmp/empty" "$tmp/text" "$tmp/mixed" "$tmp/dups" "$tmp/noise"
+echo "not a photo" >"$tmp/text/notes.txt"
+expect_exit2 "missing folder" "not found" "$tmp/no_such_folder"
+expect_exit2 "empty folder" "no photos" "$tmp/empty"
+expect_exit2 "folder of non-images" "no photos" "$tmp/text"
+files=("$sample"/*)
+for i in 0 1 2; do cp "${files[$i]}" "$tmp/mixed/"; done
+for i in 3 4 5 6 7; do head -c 3000 "${files[$i]}" >"$tmp/mixed/broken_$i.jpg"; done
+expect_exit2 "3 good + 5 corrupt" "3 usable" "$tmp/mixed"
+for i in $(seq 1 10); do cp "${files[0]}" "$tmp/dups/copy_$i.jpg"; done
+expect_exit2 "all duplicates" "1 usable" "$tmp/dups"
+/usr/bin/python3 "$src/tests/e2e/make_noise_images.py" "$tmp/noise" 10
+expect_exit2 "unregistrable photos" "could be placed|reconstructed nothing" "$tmp/noise"
+
+echo "$passed passed, $failures failed"
+test $failures -eq 0
