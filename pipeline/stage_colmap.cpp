@@ -21,7 +21,7 @@ struct IngestedSet {
 };
 
 IngestedSet LoadIngested(const StageContext& ctx) {
-  const IngestSummary ingest = FromJson(ReadJson(ctx.In("images.json")));
+  const IngestSummary ingest = IngestSummaryFromJson(ReadJson(ctx.In("images.json")));
   IngestedSet set;
   std::map<uint32_t, CameraPrior> cameras;
   for (const IngestRecord& r : ingest.records) {

@@ -6,6 +6,8 @@
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
+#include <thread>
 #include <csignal>
 #include <cstring>
 #include <deque>
@@ -23,6 +25,36 @@ std::string Quote(const std::string& arg) {
   std::string out = "'";
   for (char c : arg) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
   return out + "'";
+}
+
+std::string LastNonEmptyLine(const std::filesystem::path& file) {
+  std::ifstream in(file);
+  std::string line, last;
+  while (std::getline(in, line))
+    if (line.find_first_not_of(" \t=-") != std::string::npos) last = line;
+  return last;
+}
+
+// Waits for the child; while it runs, says every 10 s what its log last said, so a long COLMAP
+// step is visibly alive on the terminal and in CI logs.
+int WaitReportingProgress(pid_t pid, const std::vector<std::string>& argv,
+                          const std::filesystem::path& log_file) {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  auto last_report = start;
+  const std::string what = argv.size() > 1 ? argv[0] + " " + argv[1] : argv[0];
+  for (;;) {
+    int status = 0;
+    const pid_t done = waitpid(pid, &status, WNOHANG);
+    if (done == pid) return status;
+    if (done < 0 && errno != EINTR)
+      throw Error("waiting for " + argv[0] + " failed", std::strerror(errno));
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    if (Clock::now() - last_report < std::chrono::seconds(10)) continue;
+    last_report = Clock::now();
+    const auto seconds = std::chrono::duration_cast<std::chrono::seconds>(last_report - start);
+    spdlog::info("  {} running for {} s: {}", what, seconds.count(), LastNonEmptyLine(log_file));
+  }
 }
 
 }  // namespace
@@ -93,10 +125,7 @@ ProcessResult RunProcess(const std::vector<std::string>& argv, const std::filesy
   }
   close(fd);
 
-  int status = 0;
-  while (waitpid(pid, &status, 0) < 0) {
-    if (errno != EINTR) throw Error("waiting for " + argv[0] + " failed", std::strerror(errno));
-  }
+  const int status = WaitReportingProgress(pid, argv, log_file);
   ProcessResult result;
   result.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
   if (result.exit_code == 127 && !ProgramExists(argv[0]))

@@ -71,7 +71,7 @@ nlohmann::json ToJson(const IngestSummary& summary) {
           {"images", std::move(images)}};
 }
 
-IngestSummary FromJson(const nlohmann::json& json) {
+IngestSummary IngestSummaryFromJson(const nlohmann::json& json) {
   IngestSummary summary;
   try {
     const int version = json.at("version").get<int>();

@@ -272,12 +272,12 @@ TEST_F(IngestTest, JsonRoundTrip) {
   EXPECT_EQ(j.at("images").at(0).at("fate"), "used");
   EXPECT_EQ(j.at("images").at(8).at("fate"), "unreadable");
   EXPECT_EQ(j.at("images").at(0).at("focal_source"), "exif_35mm");
-  const IngestSummary back = FromJson(nlohmann::json::parse(j.dump()));
+  const IngestSummary back = IngestSummaryFromJson(nlohmann::json::parse(j.dump()));
   EXPECT_EQ(back.records, s.records);
   nlohmann::json bad = j;
   bad["images"][0]["fate"] = "eaten";
-  EXPECT_THROW(FromJson(bad), Error);
-  EXPECT_THROW(FromJson(nlohmann::json::object()), Error);
+  EXPECT_THROW(IngestSummaryFromJson(bad), Error);
+  EXPECT_THROW(IngestSummaryFromJson(nlohmann::json::object()), Error);
 }
 
 TEST_F(IngestTest, EmptyOrMissingFolder) {

@@ -171,8 +171,8 @@ IngestSummary IngestPhotos(const std::vector<std::filesystem::path>& photos,
 std::vector<std::filesystem::path> ListPhotos(const std::filesystem::path& dir);
 
 // images.json: {"version": 1, "num_used", "num_cameras", "images": [record, ...]}, enums as
-// their EnumNames strings. FromJson throws Error when the document is malformed.
+// their EnumNames strings. IngestSummaryFromJson throws Error when the document is malformed.
 nlohmann::json ToJson(const IngestSummary& summary);
-IngestSummary FromJson(const nlohmann::json& json);
+IngestSummary IngestSummaryFromJson(const nlohmann::json& json);
 
 }  // namespace handrig
