@@ -140,14 +140,15 @@ MeshPoint MeshDistance::Closest(const Vec3& p, double max_distance) const {
   return best;
 }
 
-std::vector<double> MeshDistance::Distances(const std::vector<Vec3>& points) const {
+std::vector<double> MeshDistance::Distances(const std::vector<Vec3>& points,
+                                            double max_distance) const {
   std::vector<double> distances(points.size());
   constexpr int kChunk = 1024;
   const int chunks = static_cast<int>((points.size() + kChunk - 1) / kChunk);
   ParallelFor(0, chunks, [&](int chunk) {
     const size_t end = std::min(points.size(), static_cast<size_t>(chunk + 1) * kChunk);
     for (size_t i = static_cast<size_t>(chunk) * kChunk; i < end; ++i) {
-      distances[i] = Closest(points[i]).distance;
+      distances[i] = Closest(points[i], max_distance).distance;
     }
   });
   return distances;

@@ -33,8 +33,10 @@ class MeshDistance {
   // The closest surface point to p among those within max_distance (else triangle == kNone).
   MeshPoint Closest(const Eigen::Vector3d& p,
                     double max_distance = std::numeric_limits<double>::infinity()) const;
-  // Closest(p).distance for each point, in parallel (infinity for an empty mesh).
-  std::vector<double> Distances(const std::vector<Eigen::Vector3d>& points) const;
+  // Closest(p, max_distance).distance for each point, in parallel (infinity when none is found).
+  std::vector<double> Distances(
+      const std::vector<Eigen::Vector3d>& points,
+      double max_distance = std::numeric_limits<double>::infinity()) const;
 
   size_t num_triangles() const { return triangles_.size(); }
 

@@ -1,0 +1,41 @@
+#pragma once
+// `handrig eval`: a workspace's results against a synthetic capture's ground truth.
+//
+// Ground truth (GT_DIR, as written by `handrig synth OUT` into OUT/gt): cameras.txt, images.txt,
+// points3D.txt (COLMAP text, world frame in metres), hand_mesh.ply (metres), joints.json (21 joints
+// in MediaPipe order, the format of eval/joint_metrics.h), depth/<stem>.bin (COLMAP depth format,
+// z-depth in metres) and masks/<stem>.png (255 = hand), <stem> being the image name's stem.
+//
+// The reconstruction is aligned to the GT by a Sim3 from the camera centres of the images matched
+// by stem (eval/alignment.h); every metric is in the GT frame, metres reported as millimetres.
+// A section is computed only when the stages it needs are "done" in WS/manifest.json; otherwise
+// it is {"missing": "<reason>"}, never zeros.
+//
+// Report keys (stable; units in the key names, fractions in [0, 1]):
+//   version: 1; workspace, ground_truth: the paths given
+//   alignment   (sfm): num_matched_images, num_inliers, inlier_threshold_mm, rms_inlier_error_mm,
+//               scale (GT metres per model unit), rotation (3x3, row-major rows), translation_m
+//   sfm         (sfm): see ToJson(SfmMetrics) in eval/sfm_metrics.h
+//   depth       (mvs, undistort): see ToJson(DepthMetrics) in eval/depth_metrics.h, plus
+//               depth_maps {"geometric": n, "photometric": n, "absent": n}
+//   fused       (fusion): see ToJson(CloudComparison) in eval/surface_metrics.h
+//   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology)
+//   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source"
+//   skeleton    (skeleton): the same for rig/skeleton.json's joints
+//   texture:    missing until the textured mesh can be re-rendered (eval/image_metrics.h is ready)
+//   stages:     {<stage>: {status, duration_s, peak_rss_mb}} for every stage in the manifest
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+
+namespace handrig {
+
+// Throws InputError when the GT is unusable (missing cameras/images or hand mesh) or the workspace
+// has no manifest; a done stage whose outputs cannot be read throws Error naming the file.
+nlohmann::json EvaluateWorkspace(const std::filesystem::path& workspace,
+                                 const std::filesystem::path& gt_dir);
+
+// The report as a plain-text table, one line per metric, grouped by section.
+std::string FormatEvalReport(const nlohmann::json& report);
+
+}  // namespace handrig

@@ -1,0 +1,86 @@
+#pragma once
+// Surface accuracy: a reconstructed mesh or point cloud against the GT hand mesh, both in the GT
+// frame (metres); and the topology of a mesh.
+#include <cstddef>
+#include <cstdint>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "handrig/eval/stats.h"
+#include "handrig/geometry/mesh_distance.h"
+#include "handrig/io/ply.h"
+
+namespace handrig {
+
+struct MeshComparisonOptions {
+  size_t num_samples = 200000;                        // per surface, uniform by area
+  uint64_t seed = 1;                                  // sampling is deterministic for a seed
+  std::vector<double> thresholds_m = {0.001, 0.002};  // F-score / completeness thresholds
+};
+
+struct ThresholdScore {
+  double threshold_m = 0;
+  double precision = 0;  // fraction of reconstructed samples within the threshold of the GT mesh
+  double recall = 0;     // fraction of GT samples within the threshold of the reconstruction
+  double fscore = 0;     // harmonic mean of precision and recall (0 when both are 0)
+};
+
+struct MeshComparison {
+  size_t num_samples = 0;
+  ErrorStats accuracy_m;               // rec samples -> GT mesh distances
+  ErrorStats completeness_m;           // GT samples -> rec mesh distances
+  double hausdorff_m = 0;              // max of both directed maxima (over the samples)
+  std::vector<ThresholdScore> scores;  // one per MeshComparisonOptions::thresholds_m
+};
+
+// Both meshes in the same frame. HR_CHECKs that both have a non-zero area.
+MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
+                             const MeshComparisonOptions& options = {});
+
+// Keys: num_samples, accuracy_mm {mean_mm, median_mm, p95_mm, max_mm}, completeness_mm {same},
+// hausdorff_mm, and per threshold T (as "1mm", "2mm", "0.5mm"): completeness_<T> (= recall),
+// fscore_<T> {precision, recall, fscore}.
+nlohmann::json ToJson(const MeshComparison& comparison);
+
+struct MeshTopology {
+  size_t num_vertices = 0, num_faces = 0;
+  size_t boundary_edges = 0;      // used by one face
+  size_t non_manifold_edges = 0;  // used by more than two faces
+  size_t misoriented_edges = 0;   // used by two faces in the same direction
+  int num_components = 0;         // faces connected through shared edges
+  // Every edge used by exactly two faces, in opposite directions.
+  bool watertight() const {
+    return num_faces > 0 && boundary_edges == 0 && non_manifold_edges == 0 &&
+           misoriented_edges == 0;
+  }
+};
+
+// Works on vertex indices (no welding of coincident vertices). Faces with a repeated index count
+// as faces but their degenerate edges are ignored.
+MeshTopology AnalyseTopology(const TriangleMesh& mesh);
+
+// Keys: num_vertices, num_faces, watertight, boundary_edges, non_manifold_edges,
+// misoriented_edges, num_components.
+nlohmann::json ToJson(const MeshTopology& topology);
+
+// A point cloud (e.g. fused.ply) against the GT hand: only points within near_m of the GT hand
+// surface count as "on the hand" (the cloud also holds the table and the room); their distances
+// are the accuracy. The distances are therefore truncated at near_m: read them together with
+// near_fraction and the mesh's completeness.
+struct CloudComparison {
+  size_t num_points = 0;
+  size_t num_near = 0;  // points within near_m of the GT surface
+  double near_m = 0;
+  ErrorStats distance_m;  // of the near points
+  double within_1mm = 0;  // fraction of the near points
+  double within_2mm = 0;
+};
+
+CloudComparison CompareCloudToMesh(const std::vector<Eigen::Vector3d>& points,
+                                   const MeshDistance& gt_surface, double near_m = 0.005);
+
+// Keys: num_points, num_near_hand, near_hand_mm, mean_mm, median_mm, p95_mm, max_mm, within_1mm,
+// within_2mm.
+nlohmann::json ToJson(const CloudComparison& comparison);
+
+}  // namespace handrig

@@ -1,0 +1,291 @@
+#include "handrig/eval/evaluate.h"
+
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
+
+#include <initializer_list>
+#include <opencv2/imgcodecs.hpp>
+#include <optional>
+
+#include "handrig/core/error.h"
+#include "handrig/core/files.h"
+#include "handrig/eval/alignment.h"
+#include "handrig/eval/depth_metrics.h"
+#include "handrig/eval/joint_metrics.h"
+#include "handrig/eval/sfm_metrics.h"
+#include "handrig/eval/surface_metrics.h"
+#include "handrig/io/depth_map.h"
+#include "handrig/io/ply.h"
+
+namespace handrig {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+using Json = nlohmann::json;
+
+struct GroundTruth {
+  fs::path dir;
+  SparseModel model;
+  TriangleMesh hand_mesh;
+  std::optional<HandJoints> joints;
+};
+
+Json Missing(const std::string& reason) { return {{"missing", reason}}; }
+
+void RequireFile(const fs::path& path, const std::string& what) {
+  if (!fs::exists(path)) {
+    throw InputError("the ground truth has no " + what, path.string() + " does not exist",
+                     "pass --gt OUT/gt for a capture made by `handrig synth OUT`");
+  }
+}
+
+GroundTruth LoadGroundTruth(const fs::path& dir) {
+  RequireFile(dir / "images.txt", "camera poses");
+  RequireFile(dir / "hand_mesh.ply", "hand mesh");
+  GroundTruth gt;
+  gt.dir = dir;
+  gt.model = ReadSparseModel(dir);
+  gt.hand_mesh = ReadPlyMesh(dir / "hand_mesh.ply");
+  if (fs::exists(dir / "joints.json")) gt.joints = ParseHandJoints(ReadJson(dir / "joints.json"));
+  return gt;
+}
+
+Json LoadStages(const fs::path& workspace) {
+  const fs::path path = workspace / "manifest.json";
+  if (!fs::exists(path)) {
+    throw InputError("not a workspace: " + workspace.string(), path.string() + " does not exist",
+                     "pass the -w directory of a `handrig run-pipeline` run");
+  }
+  const Json manifest = ReadJson(path);
+  return manifest.contains("stages") && manifest["stages"].is_object() ? manifest["stages"]
+                                                                       : Json::object();
+}
+
+// "" when every named stage is done, else "<first missing> stage not done".
+std::string NotDone(const Json& stages, std::initializer_list<const char*> names) {
+  for (const char* name : names) {
+    if (!stages.contains(name) || stages[name].value("status", "") != "done") {
+      return std::string(name) + " stage not done";
+    }
+  }
+  return "";
+}
+
+Rigid3d PoseOf(const Image& image) {
+  return {image.cam_from_world_rotation, image.cam_from_world_translation};
+}
+
+std::vector<Eigen::Vector3f> Transformed(const Sim3& sim3, const std::vector<Eigen::Vector3f>& in) {
+  std::vector<Eigen::Vector3f> out;
+  out.reserve(in.size());
+  for (const auto& p : in) out.push_back(sim3.Apply(p.cast<double>()).cast<float>());
+  return out;
+}
+
+Json AlignmentToJson(const Alignment& a) {
+  const Eigen::Matrix3d& r = a.gt_from_rec.rotation;
+  Json rotation = Json::array();
+  for (int i = 0; i < 3; ++i) rotation.push_back({r(i, 0), r(i, 1), r(i, 2)});
+  const Eigen::Vector3d& t = a.gt_from_rec.translation;
+  return {{"num_matched_images", a.pairs.size()},
+          {"num_inliers", a.num_inliers},
+          {"inlier_threshold_mm", a.inlier_threshold_m * 1e3},
+          {"rms_inlier_error_mm", a.rms_inlier_error_m * 1e3},
+          {"scale", a.gt_from_rec.scale},
+          {"rotation", rotation},
+          {"translation_m", {t.x(), t.y(), t.z()}}};
+}
+
+// The reconstructed depth map of an image: geometric if present, else photometric, else empty.
+FloatMap ReadRecDepth(const fs::path& workspace, const std::string& name, Json* sources) {
+  const fs::path dir = workspace / "dense" / "stereo" / "depth_maps";
+  for (const char* kind : {"geometric", "photometric"}) {
+    const fs::path path = dir / (name + "." + kind + ".bin");
+    if (fs::exists(path)) {
+      (*sources)[kind] = (*sources)[kind].get<int>() + 1;
+      return ReadColmapMap(path);
+    }
+  }
+  (*sources)["absent"] = (*sources)["absent"].get<int>() + 1;
+  return {};
+}
+
+Json EvaluateDepth(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
+  const SparseModel dense = ReadSparseModel(workspace / "dense" / "sparse");
+  Json sources = {{"geometric", 0}, {"photometric", 0}, {"absent", 0}};
+  DepthErrors errors;
+  for (const ImagePair& pair : MatchImagesByStem(dense, gt.model)) {
+    const Image& gt_image = gt.model.images.at(pair.gt_image_id);
+    const std::string stem = ImageStem(gt_image.name);
+    const fs::path gt_depth_path = gt.dir / "depth" / (stem + ".bin");
+    const fs::path mask_path = gt.dir / "masks" / (stem + ".png");
+    if (!fs::exists(gt_depth_path) || !fs::exists(mask_path)) continue;
+    const cv::Mat mask = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
+    if (mask.empty()) throw Error("cannot read the GT mask " + mask_path.string());
+    const Image& rec_image = dense.images.at(pair.rec_image_id);
+    const FloatMap rec_depth = ReadRecDepth(workspace, rec_image.name, &sources);
+    AccumulateDepthErrors(rec_depth, {dense.cameras.at(rec_image.camera_id), PoseOf(rec_image)},
+                          ReadColmapMap(gt_depth_path), mask,
+                          {gt.model.cameras.at(gt_image.camera_id), PoseOf(gt_image)}, gt_from_rec,
+                          &errors);
+  }
+  if (errors.num_images == 0) return Missing("no GT depth maps and masks for the dense images");
+  Json json = ToJson(SummariseDepthErrors(errors));
+  json["depth_maps"] = sources;
+  return json;
+}
+
+Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
+  const PointCloud cloud = ReadPlyPointCloud(workspace / "dense" / "fused.ply");
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(cloud.size());
+  for (const auto& p : cloud.positions) points.push_back(gt_from_rec.Apply(p.cast<double>()));
+  const MeshDistance gt_surface(gt.hand_mesh.vertices, gt.hand_mesh.faces);
+  return ToJson(CompareCloudToMesh(points, gt_surface));
+}
+
+Json EvaluateMesh(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
+  TriangleMesh mesh = ReadPlyMesh(workspace / "mesh" / "hand.ply");
+  Json topology = ToJson(AnalyseTopology(mesh));
+  if (mesh.faces.empty())
+    return {{"missing", "mesh/hand.ply has no faces"}, {"topology", topology}};
+  mesh.vertices = Transformed(gt_from_rec, mesh.vertices);
+  Json json = ToJson(CompareMeshes(mesh, gt.hand_mesh));
+  json["topology"] = topology;
+  return json;
+}
+
+Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_from_rec) {
+  if (!gt.joints) return Missing("the ground truth has no joints.json");
+  HandJoints joints;
+  try {
+    joints = ParseHandJoints(ReadJson(file));
+  } catch (const Error& e) {
+    return Missing(file.filename().string() + " has no joints list: " + e.what());
+  }
+  for (auto& joint : joints) {
+    if (joint) joint = gt_from_rec.Apply(*joint);
+  }
+  Json json = ToJson(CompareJoints(joints, *gt.joints));
+  json["source"] = file.lexically_relative(file.parent_path().parent_path()).generic_string();
+  return json;
+}
+
+Json StagesToJson(const Json& stages) {
+  Json json = Json::object();
+  for (const auto& [name, record] : stages.items()) {
+    json[name] = {{"status", record.value("status", "")},
+                  {"duration_s", record.value("duration_s", 0.0)},
+                  {"peak_rss_mb", record.value("peak_rss_mb", 0.0)}};
+  }
+  return json;
+}
+
+// Runs `evaluate` when `not_done` is empty, else reports the reason; logs the section.
+template <typename F>
+Json Section(const char* name, const std::string& not_done, F evaluate) {
+  if (!not_done.empty()) {
+    spdlog::info("eval {:<9} missing: {}", name, not_done);
+    return Missing(not_done);
+  }
+  spdlog::info("eval {:<9} ...", name);
+  return evaluate();
+}
+
+}  // namespace
+
+Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir) {
+  const Json stages = LoadStages(workspace);
+  const GroundTruth gt = LoadGroundTruth(gt_dir);
+  Json report = {{"version", 1},
+                 {"workspace", workspace.string()},
+                 {"ground_truth", gt_dir.string()},
+                 {"stages", StagesToJson(stages)}};
+  std::optional<Alignment> alignment;
+  std::string no_alignment = NotDone(stages, {"sfm"});
+  SparseModel rec;
+  if (no_alignment.empty()) {
+    rec = ReadSparseModel(workspace / "sparse");
+    try {
+      alignment = AlignToGroundTruth(rec, gt.model);
+    } catch (const Error& e) {
+      no_alignment = std::string("alignment failed: ") + e.what() + ": " + e.why();
+    }
+  }
+  report["alignment"] = alignment ? AlignmentToJson(*alignment) : Missing(no_alignment);
+  report["sfm"] =
+      alignment ? ToJson(ComputeSfmMetrics(rec, gt.model, *alignment)) : Missing(no_alignment);
+  // Every other section needs the alignment first, then its own stages.
+  auto needs = [&](std::initializer_list<const char*> names) {
+    return alignment ? NotDone(stages, names) : no_alignment;
+  };
+  const Sim3 gt_from_rec = alignment ? alignment->gt_from_rec : Sim3{};
+  report["depth"] = Section("depth", needs({"undistort", "mvs"}),
+                            [&] { return EvaluateDepth(workspace, gt, gt_from_rec); });
+  report["fused"] = Section("fused", needs({"fusion"}),
+                            [&] { return EvaluateFused(workspace, gt, gt_from_rec); });
+  report["mesh"] =
+      Section("mesh", needs({"mesh"}), [&] { return EvaluateMesh(workspace, gt, gt_from_rec); });
+  report["joints"] = Section("joints", needs({"keypoints3d"}), [&] {
+    return EvaluateJoints(workspace / "keypoints" / "joints3d.json", gt, gt_from_rec);
+  });
+  report["skeleton"] = Section("skeleton", needs({"skeleton"}), [&] {
+    return EvaluateJoints(workspace / "rig" / "skeleton.json", gt, gt_from_rec);
+  });
+  const std::string texture_not_done = NotDone(stages, {"texture"});
+  report["texture"] =
+      Missing(texture_not_done.empty() ? "re-rendering the textured mesh is not implemented yet"
+                                       : texture_not_done);
+  return report;
+}
+
+namespace {
+
+std::string FormatValue(const Json& value) {
+  if (value.is_number_integer() || value.is_number_unsigned()) return value.dump();
+  if (value.is_number_float()) return fmt::format("{:.4g}", value.get<double>());
+  if (value.is_string()) return value.get<std::string>();
+  return value.dump();  // bools, arrays
+}
+
+// One "  key.sub   value" line per leaf of a section.
+void FormatLeaves(const Json& json, const std::string& prefix, std::string* out) {
+  for (const auto& [key, value] : json.items()) {
+    const std::string name = prefix.empty() ? key : prefix + "." + key;
+    if (value.is_object()) {
+      FormatLeaves(value, name, out);
+    } else {
+      *out += fmt::format("  {:<36} {}\n", name, FormatValue(value));
+    }
+  }
+}
+
+}  // namespace
+
+std::string FormatEvalReport(const Json& report) {
+  std::string out = fmt::format("handrig eval: {} against {}\n", report.value("workspace", ""),
+                                report.value("ground_truth", ""));
+  for (const char* section :
+       {"alignment", "sfm", "depth", "fused", "mesh", "joints", "skeleton", "texture"}) {
+    out += fmt::format("\n{}\n", section);
+    if (!report.contains(section)) {
+      out += "  (not in the report)\n";
+    } else if (report[section].contains("missing") && report[section].size() == 1) {
+      out += "  missing: " + report[section]["missing"].get<std::string>() + "\n";
+    } else {
+      FormatLeaves(report[section], "", &out);
+    }
+  }
+  out += fmt::format("\n{:<13} {:<8} {:>10} {:>12}\n", "stage", "status", "time [s]", "peak [MB]");
+  if (report.contains("stages")) {
+    for (const auto& [name, s] : report["stages"].items()) {
+      out += fmt::format("{:<13} {:<8} {:>10.1f} {:>12.0f}\n", name, s.value("status", ""),
+                         s.value("duration_s", 0.0), s.value("peak_rss_mb", 0.0));
+    }
+  }
+  return out;
+}
+
+}  // namespace handrig

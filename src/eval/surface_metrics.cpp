@@ -1,0 +1,155 @@
+#include "handrig/eval/surface_metrics.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <numeric>
+#include <unordered_map>
+#include <utility>
+
+#include "handrig/core/error.h"
+
+namespace handrig {
+
+namespace {
+
+// "1mm", "2mm", "0.5mm" for a threshold in metres.
+std::string ThresholdName(double threshold_m) { return fmt::format("{:g}mm", threshold_m * 1e3); }
+
+double FScore(double precision, double recall) {
+  return precision + recall > 0 ? 2 * precision * recall / (precision + recall) : 0;
+}
+
+// Distances from `count` area-uniform samples of `from` to the surface `to`.
+std::vector<double> SampledDistances(const TriangleMesh& from, const MeshDistance& to, size_t count,
+                                     uint64_t seed) {
+  const SurfaceSamples samples = SampleSurface(from.vertices, from.faces, count, seed);
+  HR_CHECK(!samples.points.empty(), "CompareMeshes: a mesh has no area");
+  return to.Distances(samples.points);
+}
+
+}  // namespace
+
+MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
+                             const MeshComparisonOptions& options) {
+  const MeshDistance rec_surface(rec.vertices, rec.faces);
+  const MeshDistance gt_surface(gt.vertices, gt.faces);
+  const std::vector<double> accuracy =
+      SampledDistances(rec, gt_surface, options.num_samples, options.seed);
+  const std::vector<double> completeness =
+      SampledDistances(gt, rec_surface, options.num_samples, options.seed + 1);
+  MeshComparison comparison;
+  comparison.num_samples = options.num_samples;
+  for (double threshold : options.thresholds_m) {
+    ThresholdScore score;
+    score.threshold_m = threshold;
+    score.precision = FractionWithin(accuracy, threshold);
+    score.recall = FractionWithin(completeness, threshold);
+    score.fscore = FScore(score.precision, score.recall);
+    comparison.scores.push_back(score);
+  }
+  comparison.accuracy_m = ComputeErrorStats(accuracy);
+  comparison.completeness_m = ComputeErrorStats(completeness);
+  comparison.hausdorff_m = std::max(comparison.accuracy_m.max, comparison.completeness_m.max);
+  return comparison;
+}
+
+nlohmann::json ToJson(const MeshComparison& c) {
+  nlohmann::json json = {{"num_samples", c.num_samples},
+                         {"accuracy_mm", StatsToJson(c.accuracy_m, 1e3, "_mm")},
+                         {"completeness_mm", StatsToJson(c.completeness_m, 1e3, "_mm")},
+                         {"hausdorff_mm", c.hausdorff_m * 1e3}};
+  for (const ThresholdScore& s : c.scores) {
+    const std::string name = ThresholdName(s.threshold_m);
+    json["completeness_" + name] = s.recall;
+    json["fscore_" + name] = {
+        {"precision", s.precision}, {"recall", s.recall}, {"fscore", s.fscore}};
+  }
+  return json;
+}
+
+namespace {
+
+// Union-find over face indices.
+struct DisjointSets {
+  explicit DisjointSets(size_t n) : parent(n) { std::iota(parent.begin(), parent.end(), 0); }
+  size_t Find(size_t x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  }
+  void Union(size_t a, size_t b) { parent[Find(a)] = Find(b); }
+  std::vector<size_t> parent;
+};
+
+struct EdgeUse {
+  std::vector<uint32_t> faces;
+  int forward = 0;  // uses as (low index -> high index)
+};
+
+}  // namespace
+
+MeshTopology AnalyseTopology(const TriangleMesh& mesh) {
+  MeshTopology topology;
+  topology.num_vertices = mesh.vertices.size();
+  topology.num_faces = mesh.faces.size();
+  std::unordered_map<uint64_t, EdgeUse> edges;  // key: low vertex index << 32 | high
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const int a = mesh.faces[f][k], b = mesh.faces[f][(k + 1) % 3];
+      if (a == b) continue;
+      const uint64_t key = static_cast<uint64_t>(std::min(a, b)) << 32 | std::max(a, b);
+      EdgeUse& use = edges[key];
+      use.faces.push_back(static_cast<uint32_t>(f));
+      use.forward += a < b ? 1 : 0;
+    }
+  }
+  DisjointSets components(mesh.faces.size());
+  for (const auto& [edge, use] : edges) {
+    if (use.faces.size() == 1) ++topology.boundary_edges;
+    if (use.faces.size() > 2) ++topology.non_manifold_edges;
+    if (use.faces.size() == 2 && use.forward != 1) ++topology.misoriented_edges;
+    for (uint32_t f : use.faces) components.Union(use.faces[0], f);
+  }
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    if (components.Find(f) == f) ++topology.num_components;
+  }
+  return topology;
+}
+
+nlohmann::json ToJson(const MeshTopology& t) {
+  return {{"num_vertices", t.num_vertices},
+          {"num_faces", t.num_faces},
+          {"watertight", t.watertight()},
+          {"boundary_edges", t.boundary_edges},
+          {"non_manifold_edges", t.non_manifold_edges},
+          {"misoriented_edges", t.misoriented_edges},
+          {"num_components", t.num_components}};
+}
+
+CloudComparison CompareCloudToMesh(const std::vector<Eigen::Vector3d>& points,
+                                   const MeshDistance& gt_surface, double near_m) {
+  CloudComparison comparison;
+  comparison.num_points = points.size();
+  comparison.near_m = near_m;
+  std::vector<double> distances = gt_surface.Distances(points, near_m);
+  std::erase_if(distances, [&](double d) { return !(d <= near_m); });
+  comparison.num_near = distances.size();
+  comparison.within_1mm = FractionWithin(distances, 0.001);
+  comparison.within_2mm = FractionWithin(distances, 0.002);
+  comparison.distance_m = ComputeErrorStats(std::move(distances));
+  return comparison;
+}
+
+nlohmann::json ToJson(const CloudComparison& c) {
+  return {{"num_points", c.num_points},
+          {"num_near_hand", c.num_near},
+          {"near_hand_mm", c.near_m * 1e3},
+          {"mean_mm", c.distance_m.mean * 1e3},
+          {"median_mm", c.distance_m.median * 1e3},
+          {"p95_mm", c.distance_m.p95 * 1e3},
+          {"max_mm", c.distance_m.max * 1e3},
+          {"within_1mm", c.within_1mm},
+          {"within_2mm", c.within_2mm}};
+}
+
+}  // namespace handrig

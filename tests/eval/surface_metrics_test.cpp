@@ -1,0 +1,139 @@
+#include "handrig/eval/surface_metrics.h"
+
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cstdio>
+
+#include "test_meshes.h"
+
+namespace handrig {
+namespace {
+
+using testing::Icosphere;
+
+MeshComparisonOptions Options(size_t samples, std::vector<double> thresholds) {
+  MeshComparisonOptions options;
+  options.num_samples = samples;
+  options.thresholds_m = std::move(thresholds);
+  return options;
+}
+
+// Icosphere level 6: edges ~ 1.6 % of the radius, so facets deviate from the sphere by < 0.04 %.
+TEST(CompareMeshes, SphereOfRadius1001AgainstTheUnitSphere) {
+  const TriangleMesh gt = Icosphere(6, 1.0);
+  const TriangleMesh rec = Icosphere(6, 1.001);
+  const MeshComparison c = CompareMeshes(rec, gt, Options(50000, {0.0005, 0.002}));
+  EXPECT_NEAR(c.accuracy_m.mean, 0.001, 5e-5);
+  EXPECT_NEAR(c.accuracy_m.median, 0.001, 5e-5);
+  EXPECT_NEAR(c.completeness_m.mean, 0.001, 5e-5);
+  EXPECT_NEAR(c.hausdorff_m, 0.001, 5e-5);
+  ASSERT_EQ(c.scores.size(), 2u);
+  EXPECT_LT(c.scores[0].fscore, 0.001);   // 0.5 mm
+  EXPECT_GT(c.scores[1].fscore, 0.9999);  // 2 mm
+}
+
+TEST(CompareMeshes, MissingHalfHalvesTheCompleteness) {
+  const TriangleMesh gt = Icosphere(5, 1.0);
+  TriangleMesh rec = gt;
+  std::erase_if(rec.faces, [&](const Eigen::Vector3i& f) {
+    return rec.vertices[f[0]].z() + rec.vertices[f[1]].z() + rec.vertices[f[2]].z() < 0;
+  });
+  const MeshComparison c = CompareMeshes(rec, gt, Options(50000, {0.001, 0.002}));
+  EXPECT_NEAR(c.scores[0].recall, 0.5, 0.02);
+  EXPECT_NEAR(c.scores[1].recall, 0.5, 0.02);
+  EXPECT_GT(c.scores[0].precision, 0.9999);
+  EXPECT_NEAR(c.scores[0].fscore, 2 * 0.5 / 1.5, 0.02);
+  EXPECT_NEAR(c.completeness_m.max, std::sqrt(2.0), 0.05);  // the south pole to the equator
+  EXPECT_NEAR(c.hausdorff_m, std::sqrt(2.0), 0.05);
+  EXPECT_NEAR(c.accuracy_m.max, 0, 1e-6);
+  const nlohmann::json json = ToJson(c);
+  EXPECT_NEAR(json["completeness_1mm"].get<double>(), 0.5, 0.02);
+  EXPECT_NEAR(json["fscore_2mm"]["recall"].get<double>(), 0.5, 0.02);
+  EXPECT_NEAR(json["hausdorff_mm"].get<double>(), 1000 * c.hausdorff_m, 1e-9);
+}
+
+TEST(CompareMeshes, IsDeterministic) {
+  const TriangleMesh gt = Icosphere(3, 1.0);
+  const TriangleMesh rec = Icosphere(2, 1.01);
+  EXPECT_EQ(ToJson(CompareMeshes(rec, gt, Options(5000, {0.01}))),
+            ToJson(CompareMeshes(rec, gt, Options(5000, {0.01}))));
+}
+
+TEST(AnalyseTopology, ClosedSphereIsWatertightWithOneComponent) {
+  const MeshTopology t = AnalyseTopology(Icosphere(3));
+  EXPECT_TRUE(t.watertight());
+  EXPECT_EQ(t.num_components, 1);
+  EXPECT_EQ(t.num_faces, 20u * 64);
+}
+
+TEST(AnalyseTopology, DetectsAHoleAndAFlippedFace) {
+  TriangleMesh holed = Icosphere(2);
+  holed.faces.pop_back();
+  const MeshTopology h = AnalyseTopology(holed);
+  EXPECT_FALSE(h.watertight());
+  EXPECT_EQ(h.boundary_edges, 3u);
+  EXPECT_EQ(h.misoriented_edges, 0u);
+
+  TriangleMesh flipped = Icosphere(2);
+  std::swap(flipped.faces[0][1], flipped.faces[0][2]);
+  const MeshTopology f = AnalyseTopology(flipped);
+  EXPECT_FALSE(f.watertight());
+  EXPECT_EQ(f.boundary_edges, 0u);
+  EXPECT_EQ(f.misoriented_edges, 3u);
+
+  TriangleMesh fin = Icosphere(1);  // a third face on an existing edge
+  fin.vertices.push_back({3, 3, 3});
+  fin.faces.emplace_back(fin.faces[0][0], fin.faces[0][1],
+                         static_cast<int>(fin.vertices.size()) - 1);
+  EXPECT_EQ(AnalyseTopology(fin).non_manifold_edges, 1u);
+}
+
+TEST(AnalyseTopology, CountsTwoComponents) {
+  TriangleMesh two = Icosphere(2, 1.0);
+  const TriangleMesh other = Icosphere(2, 1.0, {5, 0, 0});
+  const int offset = static_cast<int>(two.vertices.size());
+  two.vertices.insert(two.vertices.end(), other.vertices.begin(), other.vertices.end());
+  for (const auto& f : other.faces) two.faces.push_back(f + Eigen::Vector3i::Constant(offset));
+  const MeshTopology t = AnalyseTopology(two);
+  EXPECT_EQ(t.num_components, 2);
+  EXPECT_TRUE(t.watertight());
+}
+
+TEST(CompareCloudToMesh, KeepsOnlyPointsNearTheSurface) {
+  const TriangleMesh gt = Icosphere(5, 0.05);
+  const MeshDistance surface(gt.vertices, gt.faces);
+  std::vector<Eigen::Vector3d> points;
+  for (int i = 0; i < 100; ++i) {  // 1.5 mm outside the surface
+    const Eigen::Vector3d dir =
+        Eigen::Vector3d(std::cos(i), std::sin(i), 0.3 * std::cos(3 * i)).normalized();
+    points.push_back(dir * 0.0515);
+  }
+  for (int i = 0; i < 50; ++i) points.push_back({0.001 * i, 0, -0.2});  // a table, far away
+  const CloudComparison c = CompareCloudToMesh(points, surface, 0.005);
+  EXPECT_EQ(c.num_points, 150u);
+  EXPECT_EQ(c.num_near, 100u);
+  EXPECT_NEAR(c.distance_m.mean, 0.0015, 2e-5);
+  EXPECT_NEAR(c.within_2mm, 1.0, 1e-12);
+  EXPECT_NEAR(c.within_1mm, 0.0, 1e-12);
+}
+
+// Not asserted (DESIGN.md §5): the cost of the mesh section for a 100 k-triangle hand.
+TEST(CompareMeshes, TimingOnAHundredThousandTriangles) {
+  const TriangleMesh gt = Icosphere(7, 0.05);     // 327 680 faces
+  const TriangleMesh rec = Icosphere(6, 0.0505);  // 81 920 faces
+  const auto start = std::chrono::steady_clock::now();
+  const MeshComparison c = CompareMeshes(rec, gt);
+  const auto compared = std::chrono::steady_clock::now();
+  const MeshTopology t = AnalyseTopology(rec);
+  const auto analysed = std::chrono::steady_clock::now();
+  EXPECT_NEAR(c.accuracy_m.median, 0.0005, 2e-5);
+  EXPECT_TRUE(t.watertight());
+  std::printf("%zu vs %zu faces, 2 x %zu samples: compare %.2f s, topology %.2f s\n",
+              rec.faces.size(), gt.faces.size(), c.num_samples,
+              std::chrono::duration<double>(compared - start).count(),
+              std::chrono::duration<double>(analysed - compared).count());
+}
+
+}  // namespace
+}  // namespace handrig

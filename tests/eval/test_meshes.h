@@ -1,0 +1,50 @@
+#pragma once
+// Analytic meshes for the eval tests.
+#include <Eigen/Core>
+#include <map>
+#include <utility>
+
+#include "handrig/io/ply.h"
+
+namespace handrig::testing {
+
+// An icosphere: the icosahedron subdivided `levels` times (20 * 4^levels faces), vertices on the
+// sphere of `radius` around `centre`, faces counter-clockwise seen from outside; watertight.
+inline TriangleMesh Icosphere(int levels, double radius = 1,
+                              const Eigen::Vector3d& centre = Eigen::Vector3d::Zero()) {
+  const double t = (1 + std::sqrt(5.0)) / 2;
+  std::vector<Eigen::Vector3d> v = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0},
+                                    {0, -1, t}, {0, 1, t}, {0, -1, -t}, {0, 1, -t},
+                                    {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
+  for (auto& p : v) p.normalize();
+  std::vector<Eigen::Vector3i> f = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11},
+                                    {1, 5, 9},  {5, 11, 4}, {11, 10, 2}, {10, 7, 6}, {7, 1, 8},
+                                    {3, 9, 4},  {3, 4, 2},  {3, 2, 6},   {3, 6, 8},  {3, 8, 9},
+                                    {4, 9, 5},  {2, 4, 11}, {6, 2, 10},  {8, 6, 7},  {9, 8, 1}};
+  for (int level = 0; level < levels; ++level) {
+    std::map<std::pair<int, int>, int> midpoints;
+    auto midpoint = [&](int a, int b) {
+      const auto key = std::minmax(a, b);
+      const auto it = midpoints.find(key);
+      if (it != midpoints.end()) return it->second;
+      v.push_back((v[a] + v[b]).normalized());
+      return midpoints[key] = static_cast<int>(v.size()) - 1;
+    };
+    std::vector<Eigen::Vector3i> next;
+    for (const auto& face : f) {
+      const int ab = midpoint(face[0], face[1]), bc = midpoint(face[1], face[2]),
+                ca = midpoint(face[2], face[0]);
+      next.emplace_back(face[0], ab, ca);
+      next.emplace_back(face[1], bc, ab);
+      next.emplace_back(face[2], ca, bc);
+      next.emplace_back(ab, bc, ca);
+    }
+    f = std::move(next);
+  }
+  TriangleMesh mesh;
+  for (const auto& p : v) mesh.vertices.push_back((centre + radius * p).cast<float>());
+  mesh.faces = f;
+  return mesh;
+}
+
+}  // namespace handrig::testing
