@@ -1,5 +1,6 @@
 #include "handrig/geometry/camera.h"
 
+#include <algorithm>
 #include <cmath>
 
 #include "handrig/core/error.h"
@@ -138,6 +139,9 @@ Eigen::Vector2d Distort(const Camera& camera, const Eigen::Vector2d& undistorted
 
 Eigen::Vector2d Undistort(const Camera& camera, const Eigen::Vector2d& distorted) {
   CheckParams(camera);
+  const auto first_distortion = camera.params.begin() + LayoutOf(camera.model).distortion;
+  if (std::all_of(first_distortion, camera.params.end(), [](double k) { return k == 0; }))
+    return distorted;
   constexpr int kMaxIterations = 100;
   constexpr double kStep = 1e-7;  // for the numeric Jacobian, normalised units
   constexpr double kTolerance = 1e-14;
