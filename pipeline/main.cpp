@@ -1,10 +1,12 @@
 // handrig: photos of a hand → a textured, rigged, skinned glTF hand. The command-line front end.
 #include <CLI/CLI.hpp>
+#include <cstdlib>
 
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
 #include "pipeline/driver.h"
 #include "pipeline/stages.h"
+#include "pipeline/tools.h"
 
 namespace {
 
@@ -29,6 +31,9 @@ int Fail(const handrig::Error& e, int code) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  // OpenMP programs we start (COLMAP) spin-wait by default, which stalls them badly when the
+  // cores are shared; passive waiting costs nothing when they are not.
+  setenv("OMP_WAIT_POLICY", "PASSIVE", /*overwrite=*/0);
   CLI::App app{"handrig: photos of a hand -> a textured, rigged, skinned glTF hand"};
   app.require_subcommand(1);
   bool verbose = false;
@@ -50,6 +55,16 @@ int main(int argc, char** argv) {
   auto* status = app.add_subcommand("status", "which stages are done, stale or failed");
   status->add_option("-w,--workspace", status_ws, "workspace folder")->required();
 
+  handrig::SynthCommand synth;
+  auto* synth_cmd = app.add_subcommand("synth", "render a synthetic hand capture with ground truth");
+  synth_cmd->add_option("out", synth.out_dir, "output folder (images/ and gt/)")->required();
+  synth_cmd->add_option("--views", synth.views, "number of photos (default 40)");
+  synth_cmd->add_option("--size", synth.size, "WIDTHxHEIGHT in display orientation (default 1600x1200)");
+  synth_cmd->add_option("--pose", synth.pose, "hand pose: flat|spread|curl|fist|point");
+  synth_cmd->add_option("--seed", synth.seed, "random seed (default 1)");
+  synth_cmd->add_option("--hand", synth.hand, "left|right");
+  synth_cmd->add_option("--set", synth.assignments, "any synth option: key=value (repeatable)");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -62,6 +77,7 @@ int main(int argc, char** argv) {
     if (*pipeline) return handrig::RunPipeline(stages, run);
     if (*stage) return handrig::RunSingleStage(stages, stage_name, run);
     if (*status) return handrig::PrintStatus(stages, status_ws);
+    if (*synth_cmd) return handrig::RunSynth(synth);
   } catch (const handrig::InputError& e) {
     return Fail(e, 2);
   } catch (const handrig::Error& e) {

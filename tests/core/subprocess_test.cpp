@@ -13,7 +13,10 @@ TEST(Subprocess, CapturesOutputAndExitCode) {
   std::filesystem::remove(log);
   const ProcessResult ok = RunProcess({"sh", "-c", "echo hello; echo oops >&2"}, log);
   EXPECT_EQ(ok.exit_code, 0);
-  EXPECT_EQ(ok.tail, "$ sh -c 'echo hello; echo oops >&2'\nhello\noops\n");
+  EXPECT_EQ(ok.tail, "hello\noops\n");
+  EXPECT_EQ(ReadFile(log), "$ sh -c 'echo hello; echo oops >&2'\nhello\noops\n");
+  const ProcessResult progress = RunProcess({"sh", "-c", "printf '1/3\\r2/3\\r3/3'"}, log, 2);
+  EXPECT_EQ(progress.tail, "2/3\n3/3\n");
   const ProcessResult bad = RunProcess({"sh", "-c", "exit 7"}, log);
   EXPECT_EQ(bad.exit_code, 7);
   EXPECT_THROW(RequireSuccess(bad, "sh", "", log), Error);

@@ -1,0 +1,54 @@
+#include "pipeline/tools.h"
+
+#include "handrig/core/error.h"
+#include "handrig/core/log.h"
+#include "handrig/synth/capture.h"
+
+namespace handrig {
+
+namespace {
+
+void SetSynthField(SynthOptions* options, const std::string& key, const std::string& value) {
+  for (Field& f : FieldsOf(*options)) {
+    if (f.name != key) continue;
+    f.set(value);
+    return;
+  }
+  std::string known;
+  for (const Field& f : FieldsOf(*options)) known += (known.empty() ? "" : ", ") + f.name;
+  throw InputError("synth: unknown option '" + key + "'", "options: " + known);
+}
+
+void ParseSize(const std::string& size, SynthOptions* options) {
+  const auto x = size.find('x');
+  if (x == std::string::npos || !ParseInt(size.substr(0, x), &options->width) ||
+      !ParseInt(size.substr(x + 1), &options->height))
+    throw InputError("--size " + size + ": expected WIDTHxHEIGHT", "", "for example --size 1600x1200");
+}
+
+}  // namespace
+
+int RunSynth(const SynthCommand& command) {
+  SynthOptions options;
+  for (const std::string& a : command.assignments) {
+    const auto eq = a.find('=');
+    if (eq == std::string::npos) throw InputError("--set " + a + ": expected key=value");
+    SetSynthField(&options, a.substr(0, eq), a.substr(eq + 1));
+  }
+  if (!command.size.empty()) ParseSize(command.size, &options);
+  if (command.views > 0) options.views = command.views;
+  if (command.seed >= 0) options.seed = command.seed;
+  if (!command.pose.empty()) SetSynthField(&options, "pose", command.pose);
+  if (!command.hand.empty()) SetSynthField(&options, "hand", command.hand);
+  options.Check();
+  const SynthSummary s = GenerateCapture(options, command.out_dir);
+  spdlog::info("synth: {} views of {}x{} px ({} stored rotated), f = {:.1f} px, hand mesh {} "
+               "triangles, hand covers {:.0f} % of a view on average; {:.1f} s",
+               s.views, s.width, s.height, s.rotated_views, s.focal_px, s.hand_triangles,
+               100 * s.mean_hand_coverage, s.total_seconds);
+  spdlog::info("synth: photos in {}, ground truth in {}", (command.out_dir / "images").string(),
+               (command.out_dir / "gt").string());
+  return 0;
+}
+
+}  // namespace handrig

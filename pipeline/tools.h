@@ -1,0 +1,21 @@
+#pragma once
+// The commands beside the pipeline: `synth` (a capture with ground truth) and `eval`.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+namespace handrig {
+
+struct SynthCommand {
+  std::filesystem::path out_dir;
+  std::string size;                      // "WxH", empty: the default
+  std::vector<std::string> assignments;  // key=value for any SynthOptions field
+  // The named flags, applied after the assignments when given.
+  int views = 0;
+  std::string pose, hand;
+  int seed = -1;
+};
+
+int RunSynth(const SynthCommand& command);
+
+}  // namespace handrig
