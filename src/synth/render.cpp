@@ -11,23 +11,56 @@ namespace handrig {
 
 namespace {
 
-uint8_t EncodeSrgb(float linear, float noise) {
-  const float c = std::clamp(linear, 0.0f, 1.0f);
-  const float srgb = c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1 / 2.4f) - 0.055f;
-  return static_cast<uint8_t>(std::clamp(std::lround(255 * srgb + noise), 0L, 255L));
-}
+// sRGB encoding of linear values in [0, 1] through a table (pow per channel is too slow).
+class SrgbEncoder {
+ public:
+  SrgbEncoder() {
+    for (int i = 0; i < kSize; ++i) {
+      const float c = (i + 0.5f) / kSize;
+      table_[i] = 255 * (c <= 0.0031308f ? 12.92f * c : 1.055f * std::pow(c, 1 / 2.4f) - 0.055f);
+    }
+  }
+  uint8_t operator()(float linear, float noise) const {
+    const int i = std::clamp(static_cast<int>(linear * kSize), 0, kSize - 1);
+    return static_cast<uint8_t>(std::clamp(std::lround(table_[i] + noise), 0L, 255L));
+  }
 
-// A world-space ray through `pixel`, and the factor from ray distance to z-depth.
-Ray PixelRay(const Camera& camera, const Rigid3d& cam_from_world, const Eigen::Vector3d& centre,
-             const Eigen::Vector2d& pixel, float* depth_per_distance) {
-  const Eigen::Vector3d in_camera = CameraRayFromImage(camera, pixel);
-  const double norm = in_camera.norm();
-  if (depth_per_distance) *depth_per_distance = static_cast<float>(1 / norm);
-  Ray ray;
-  ray.origin = centre.cast<float>();
-  ray.direction = (cam_from_world.rotation.conjugate() * (in_camera / norm)).cast<float>();
-  return ray;
-}
+ private:
+  static constexpr int kSize = 8192;
+  float table_[kSize];
+};
+
+// World-space rays through pixels of one camera pose.
+class PixelRays {
+ public:
+  PixelRays(const Camera& camera, const Rigid3d& cam_from_world)
+      : camera_(camera),
+        world_from_camera_(cam_from_world.rotation.conjugate().toRotationMatrix().cast<float>()),
+        centre_(CameraCenter(cam_from_world).cast<float>()),
+        focal_(FocalLengthX(camera), FocalLengthY(camera)),
+        principal_(PrincipalPoint(camera)),
+        undistorted_(Undistort(camera, {0.3, 0.2}) == Eigen::Vector2d(0.3, 0.2)) {}
+
+  // The unit-direction ray through `pixel`; *depth_per_distance converts its distances to z-depth.
+  Ray Through(const Eigen::Vector2d& pixel, float* depth_per_distance = nullptr) const {
+    Eigen::Vector2d normalized = (pixel - principal_).cwiseQuotient(focal_);
+    if (!undistorted_) normalized = Undistort(camera_, normalized);
+    const Eigen::Vector3f in_camera = normalized.homogeneous().cast<float>();
+    const float norm = in_camera.norm();
+    if (depth_per_distance) *depth_per_distance = 1 / norm;
+    Ray ray;
+    ray.origin = centre_;
+    ray.direction = world_from_camera_ * (in_camera / norm);
+    return ray;
+  }
+
+ private:
+  const Camera& camera_;
+  Eigen::Matrix3f world_from_camera_;
+  Eigen::Vector3f centre_;
+  Eigen::Vector2d focal_, principal_;
+  bool undistorted_;  // the lens has no distortion
+};
 
 // Roughly Gaussian noise (sum of 3 uniforms), unit variance.
 float PixelNoise(uint32_t h) {
@@ -46,13 +79,19 @@ RenderedView RenderView(const SynthScene& scene, const Camera& camera,
   view.bgr = cv::Mat(height, width, CV_8UC3);
   view.mask = cv::Mat(height, width, CV_8UC1);
   view.depth = FloatMap::Filled(width, height, 1, 0);
-  const Eigen::Vector3d centre = CameraCenter(cam_from_world);
+  const PixelRays pixel_rays_of(camera, cam_from_world);
+  static const SrgbEncoder encode;
   const float exposure = static_cast<float>(options.exposure);
   ParallelFor(0, height, [&](int row) {
     const int samples = a * a;
-    std::vector<Ray> rays(size_t(width) * (samples + 1));
-    std::vector<uint32_t> sample_hashes(rays.size());
-    std::vector<float> depth_factor(width);
+    thread_local std::vector<Ray> rays;
+    thread_local std::vector<uint32_t> sample_hashes;
+    thread_local std::vector<float> depth_factor;
+    thread_local std::vector<RayHit> hits;
+    rays.resize(size_t(width) * (samples + 1));
+    sample_hashes.resize(rays.size());
+    depth_factor.resize(width);
+    hits.resize(rays.size());
     for (int col = 0; col < width; ++col) {
       Ray* pixel_rays = &rays[size_t(col) * (samples + 1)];
       uint32_t* pixel_hashes = &sample_hashes[size_t(col) * (samples + 1)];
@@ -60,14 +99,12 @@ RenderedView RenderView(const SynthScene& scene, const Camera& camera,
         const uint32_t h = HashInts(view_seed, col, row, s);
         const Eigen::Vector2d offset((s % a + HashToUnit(h)) / a,
                                      (s / a + HashToUnit(h ^ 0x5bd1e995u)) / a);
-        pixel_rays[s] =
-            PixelRay(camera, cam_from_world, centre, Eigen::Vector2d(col, row) + offset, nullptr);
+        pixel_rays[s] = pixel_rays_of.Through(Eigen::Vector2d(col, row) + offset);
         pixel_hashes[s] = h;
       }
-      pixel_rays[samples] = PixelRay(camera, cam_from_world, centre,
-                                     Eigen::Vector2d(col + 0.5, row + 0.5), &depth_factor[col]);
+      pixel_rays[samples] =
+          pixel_rays_of.Through(Eigen::Vector2d(col + 0.5, row + 0.5), &depth_factor[col]);
     }
-    std::vector<RayHit> hits(rays.size());
     scene.caster().IntersectBatch(rays, hits);
     for (int col = 0; col < width; ++col) {
       const size_t base = size_t(col) * (samples + 1);
@@ -81,7 +118,7 @@ RenderedView RenderView(const SynthScene& scene, const Camera& camera,
       const uint32_t h = HashInts(view_seed, col, row, 0xC0FFEEu);
       cv::Vec3b& bgr = view.bgr.at<cv::Vec3b>(row, col);
       for (int c = 0; c < 3; ++c)
-        bgr[2 - c] = EncodeSrgb(colour[c], noise_scale * PixelNoise(HashInts(h, c)));
+        bgr[2 - c] = encode(colour[c], noise_scale * PixelNoise(HashInts(h, c)));
       const RayHit& centre_hit = hits[base + samples];
       view.depth.at(row, col) = centre_hit.hit() ? centre_hit.distance * depth_factor[col] : 0.0f;
       view.mask.at<uint8_t>(row, col) =

@@ -42,23 +42,21 @@ struct MeshBuilder {
   }
 };
 
-// An elliptic tube along -y from the forearm stub, open at the wrist end: the sleeve.
+// An elliptic tube along -y over the forearm stub, open at the wrist end: the sleeve. It starts
+// around the forearm and slopes down to rest on the table at its far end.
 void AddSleeve(const HandModel& hand, MeshBuilder* mesh) {
   constexpr int kSegments = 48;
   const double s = hand.metres_per_hand_mm;
-  const Eigen::Vector3d axis_point = hand.offset;  // the wrist joint's x and z, hand frame origin
-  const float half_width = static_cast<float>(37 * s);
-  const float centre_z = static_cast<float>(axis_point.z());
-  const float half_height = std::max(centre_z, static_cast<float>(26 * s));
+  const float half_width = static_cast<float>(37 * s), half_height = static_cast<float>(27 * s);
+  const float x = static_cast<float>(hand.offset.x());
+  const float near_z = std::max(static_cast<float>(hand.offset.z()), half_height);
   const float y0 = static_cast<float>(-40 * s), y1 = -0.62f;
-  int first = -1;
+  const int first = static_cast<int>(mesh->vertices.size());
   for (int i = 0; i < kSegments; ++i) {
     const float a = 2 * kPi * i / kSegments;
-    const float x = static_cast<float>(axis_point.x()) + half_width * std::cos(a);
-    const float z = centre_z + half_height * std::sin(a);
-    const int v0 = mesh->Add({x, y0, z});
-    mesh->Add({x, y1, z});
-    if (first < 0) first = v0;
+    const float dx = half_width * std::cos(a), dz = half_height * std::sin(a);
+    mesh->Add({x + dx, y0, near_z + dz});
+    mesh->Add({x + dx, y1, half_height + dz});
   }
   for (int i = 0; i < kSegments; ++i) {
     const int a = first + 2 * i, b = first + 2 * ((i + 1) % kSegments);

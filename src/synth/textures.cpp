@@ -182,7 +182,8 @@ Eigen::Vector3f WallAlbedo(const Eigen::Vector3f& p, uint32_t seed) {
   const Eigen::Vector3f colour(HashToUnit(cell * 3 + 1), HashToUnit(cell * 5 + 2),
                                HashToUnit(cell * 7 + 3));
   const float pattern = FractalNoise(Eigen::Vector3f(ua * 12, ub * 12, cell % 97), cell, 2);
-  return SrgbToLinear(Mix(colour, Eigen::Vector3f::Constant(pattern), 0.5f));
+  const Eigen::Vector3f srgb = Mix(colour, Eigen::Vector3f::Constant(pattern), 0.5f);
+  return srgb.cwiseProduct(srgb);  // ~ sRGB to linear, cheaply
 }
 
 Eigen::Vector3f FloorAlbedo(const Eigen::Vector3f& p, uint32_t seed) {
@@ -261,7 +262,8 @@ SkinMaterial SkinTexture::At(const Eigen::Vector3f& p) const {
   if (NailAt(p, &free_edge)) {
     const Eigen::Vector3f pink = base_.cwiseProduct(Eigen::Vector3f(1.05f, 0.8f, 0.84f)) +
                                  Eigen::Vector3f(0.06f, 0.03f, 0.03f);
-    return {Mix(pink, Srgb(232, 220, 206), 0.6f * free_edge), 0.12f};
+    static const Eigen::Vector3f kFreeEdge = Srgb(232, 220, 206);
+    return {Mix(pink, kFreeEdge, 0.6f * free_edge), 0.12f};
   }
   const Eigen::Vector3f q = p * 1000;  // millimetres
   const float pores = ValueNoise(q * 2.8f, seed_ + 1);
