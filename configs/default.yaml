@@ -6,12 +6,14 @@ ingest:
 features:
   max_num_features: 8192    # SIFT features per image
   peak_threshold: 0.004     # lower than COLMAP's 0.0067: skin has little contrast
+  first_octave: 0           # -1 upsamples first: more tiny features, 4x the pixels
 matching:
   method: auto              # exhaustive up to exhaustive_max_images, else sequential
   exhaustive_max_images: 150
-  guided_matching: true
+  guided_matching: false    # true doubles the inliers and triples the time
 sfm:
   mapper: incremental       # colmap mapper (handrig's global mapper is a later issue)
   min_registered_fraction: 0.6
+  fix_intrinsics_while_mapping: true   # EXIF focal fixed while mapping, refined at the end
 undistort:
   max_image_size: 1600

@@ -1,5 +1,6 @@
 // The stages that run COLMAP: features, matching, sfm, undistort.
 #include <algorithm>
+#include <cmath>
 #include <set>
 
 #include "handrig/colmap/colmap.h"
@@ -33,6 +34,17 @@ IngestedSet LoadIngested(const StageContext& ctx) {
   }
   for (const auto& [id, camera] : cameras) set.cameras.push_back(camera);
   return set;
+}
+
+// Largest relative change of a camera's focal length from its EXIF prior.
+double FocalChangeFromPrior(const SparseModel& model, const std::vector<CameraPrior>& priors) {
+  double worst = 0;
+  for (const CameraPrior& prior : priors) {
+    const auto it = model.cameras.find(prior.camera_id);
+    if (it == model.cameras.end() || it->second.params.empty()) continue;
+    worst = std::max(worst, std::abs(it->second.params[0] / prior.focal_px - 1));
+  }
+  return worst;
 }
 
 int Median(std::vector<int> values) {
@@ -118,6 +130,11 @@ StageResult RunSfmStage(StageContext& ctx) {
   if (!unregistered.empty())
     spdlog::warn("sfm: {} photos not placed: {}", unregistered.size(), fmt::join(unregistered, ", "));
 
+  const double focal_change = FocalChangeFromPrior(model, set.cameras);
+  if (focal_change > 0.15)
+    spdlog::warn("sfm: the refined focal length is {:.0f} % away from the EXIF prior: the "
+                 "reconstruction may be distorted (wrong EXIF, or a weak initial pair)",
+                 100 * focal_change);
   WriteSparseModelBinary(ctx.Out("sparse/cameras.bin").parent_path(), model);
   StageResult result;
   result.summary = {{"registered", registered},
@@ -127,6 +144,7 @@ StageResult RunSfmStage(StageContext& ctx) {
                     {"mean_reprojection_error_px", model.MeanReprojectionError()},
                     {"mean_track_length", model.MeanTrackLength()},
                     {"unregistered", unregistered},
+                    {"focal_change_from_prior", focal_change},
                     {"mapper", EnumToString(options.mapper)}};
   result.line = fmt::format("{}/{} images registered, {} points, {:.2f} px mean reprojection error",
                             registered, total, model.points.size(), model.MeanReprojectionError());

@@ -39,6 +39,8 @@ void SfmOptions::Describe(Fields& f) {
   f("init_min_tri_angle", init_min_tri_angle, "triangulation angle for the initial pair, degrees");
   f("abs_pose_min_num_inliers", abs_pose_min_num_inliers, "inliers needed to register an image");
   f("refine_principal_point", refine_principal_point, "refine the principal point in BA");
+  f("fix_intrinsics_while_mapping", fix_intrinsics_while_mapping,
+    "keep the EXIF focal fixed while mapping; refine it in a final bundle adjustment");
 }
 
 void SfmOptions::Check() const {

@@ -59,9 +59,13 @@ SparseModel RunIncrementalMapper(const std::filesystem::path& database,
                                  const std::filesystem::path& image_dir,
                                  const std::filesystem::path& scratch_dir, const SfmOptions& o,
                                  int threads, const std::filesystem::path& log_file) {
-  std::filesystem::create_directories(scratch_dir);
+  const auto models_dir = scratch_dir / "models";
+  std::filesystem::create_directories(models_dir);
+  const std::string refine_while_mapping = Flag(!o.fix_intrinsics_while_mapping);
   RunColmap({"mapper", "--database_path", database.string(), "--image_path", image_dir.string(),
-             "--output_path", scratch_dir.string(), "--Mapper.num_threads", std::to_string(threads),
+             "--output_path", models_dir.string(), "--Mapper.num_threads", std::to_string(threads),
+             "--Mapper.ba_refine_focal_length", refine_while_mapping,
+             "--Mapper.ba_refine_extra_params", refine_while_mapping,
              "--Mapper.init_min_num_inliers", std::to_string(o.init_min_num_inliers),
              "--Mapper.init_min_tri_angle", Num(o.init_min_tri_angle),
              "--Mapper.abs_pose_min_num_inliers", std::to_string(o.abs_pose_min_num_inliers),
@@ -69,20 +73,28 @@ SparseModel RunIncrementalMapper(const std::filesystem::path& database,
              "--Mapper.min_model_size", "3", "--Mapper.multiple_models", "1"},
             "see the log", log_file);
   // COLMAP writes one numbered folder per model it found; keep the largest.
-  SparseModel best;
-  for (const auto& entry : std::filesystem::directory_iterator(scratch_dir)) {
+  std::filesystem::path best_dir;
+  size_t best_images = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(models_dir)) {
     if (!entry.is_directory()) continue;
-    SparseModel model = ReadSparseModel(entry.path());
-    spdlog::debug("mapper model {}: {} images", entry.path().filename().string(),
-                  model.images.size());
-    if (model.images.size() > best.images.size()) best = std::move(model);
+    const size_t images = ReadSparseModel(entry.path()).images.size();
+    spdlog::debug("mapper model {}: {} images", entry.path().filename().string(), images);
+    if (images > best_images) best_dir = entry.path(), best_images = images;
   }
-  if (best.images.empty())
+  if (best_images == 0)
     throw InputError("colmap mapper reconstructed nothing",
                 "no pair of photos had enough matches to start a reconstruction",
                 "take more photos with more overlap (about 10 degrees between neighbours) and put "
                 "a patterned cloth or newspaper under the hand");
-  return best;
+  if (!o.fix_intrinsics_while_mapping) return ReadSparseModel(best_dir);
+  const auto refined_dir = scratch_dir / "refined";
+  std::filesystem::create_directories(refined_dir);
+  RunColmap({"bundle_adjuster", "--input_path", best_dir.string(), "--output_path",
+             refined_dir.string(), "--BundleAdjustment.refine_focal_length", "1",
+             "--BundleAdjustment.refine_extra_params", "1",
+             "--BundleAdjustment.refine_principal_point", Flag(o.refine_principal_point)},
+            "see the log", log_file);
+  return ReadSparseModel(refined_dir);
 }
 
 void UndistortImages(const std::filesystem::path& image_dir, const std::filesystem::path& sparse_dir,

@@ -16,7 +16,7 @@ namespace handrig {
 struct FeaturesOptions {
   int max_num_features = 8192;     // SIFT features kept per image
   double peak_threshold = 0.004;   // SIFT DoG peak threshold; COLMAP's 0.0067 finds too few on skin
-  int first_octave = -1;           // -1 upsamples once: more features on small images
+  int first_octave = 0;            // -1 upsamples once: more small features, much slower
   bool domain_size_pooling = false;  // DSP-SIFT: better matches, several times slower on the CPU
   bool estimate_affine_shape = false;  // affine-covariant SIFT: slower, helps at steep angles
 
@@ -37,7 +37,7 @@ struct MatchingOptions {
   MatchingMethod method = MatchingMethod::kAuto;  // auto: exhaustive up to exhaustive_max_images
   int exhaustive_max_images = 150;  // above this, auto switches to sequential matching
   int sequential_overlap = 20;      // sequential: each image is matched with this many next ones
-  bool guided_matching = true;      // re-match guided by the two-view geometry: more inliers
+  bool guided_matching = false;     // re-match guided by the two-view geometry: ~2x inliers, ~3x time
   double max_ratio = 0.8;           // Lowe's ratio test
   int min_num_inliers = 15;         // two-view geometries with fewer inliers are dropped
 
@@ -59,6 +59,9 @@ struct SfmOptions {
   double init_min_tri_angle = 8;         // degrees; COLMAP default 16
   int abs_pose_min_num_inliers = 15;     // COLMAP default 30
   bool refine_principal_point = false;   // phone principal points are near the centre
+  // Map with the EXIF focal and zero distortion held fixed, then refine both in one final bundle
+  // adjustment: a weak initial pair cannot drag the focal away while few images are registered.
+  bool fix_intrinsics_while_mapping = true;
 
   void Describe(Fields& f);
   void Check() const;
