@@ -207,7 +207,8 @@ joints.json: 21 joints in MediaPipe order (index, name, parent, position in metr
   distal axis 1 mm (times scale) inside the fingertip's end.
 depth/<view>.bin: COLMAP depth-map format (float32, "W&H&1&" header), z-depth in metres along the
   camera axis of the ray through each pixel centre, display orientation; every pixel hits something
-  (hand, table, sleeve or room), so no depth is 0.
+  (hand, table, sleeve or room), so no depth is 0. (Absent when written with write_depth=false;
+  `handrig synth` with the same options re-renders them exactly.)
 masks/<view>.png: 8-bit, 255 where the pixel centre's first hit is the hand, else 0, display
   orientation.
 )";
@@ -234,14 +235,14 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
   WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
 }
 
-void PrepareOutput(const std::filesystem::path& out) {
+void PrepareOutput(const std::filesystem::path& out, bool with_depth) {
   for (const char* sub : {"images", "gt"})
     if (std::filesystem::exists(out / sub))
       throw InputError("output directory " + out.string() + " already has " + sub + "/",
                        "synth does not overwrite an existing capture",
                        "choose a new directory or delete the old capture");
-  for (const char* sub : {"images", "gt/masks", "gt/depth"})
-    std::filesystem::create_directories(out / sub);
+  for (const char* sub : {"images", "gt/masks"}) std::filesystem::create_directories(out / sub);
+  if (with_depth) std::filesystem::create_directories(out / "gt" / "depth");
 }
 
 }  // namespace
@@ -249,7 +250,7 @@ void PrepareOutput(const std::filesystem::path& out) {
 SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem::path& out_dir) {
   options.Check();
   const auto start = Clock::now();
-  PrepareOutput(out_dir);
+  PrepareOutput(out_dir, options.write_depth);
   HandOptions hand_options;
   hand_options.pose = options.pose;
   hand_options.side = options.hand;
