@@ -1,7 +1,11 @@
 #include "pipeline/tools.h"
 
+#include <cstdio>
+
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
+#include "handrig/core/files.h"
+#include "handrig/eval/evaluate.h"
 #include "handrig/synth/capture.h"
 
 namespace handrig {
@@ -48,6 +52,14 @@ int RunSynth(const SynthCommand& command) {
                100 * s.mean_hand_coverage, s.total_seconds);
   spdlog::info("synth: photos in {}, ground truth in {}", (command.out_dir / "images").string(),
                (command.out_dir / "gt").string());
+  return 0;
+}
+
+int RunEval(const std::filesystem::path& workspace, const std::filesystem::path& gt_dir,
+            const std::filesystem::path& json_file) {
+  const nlohmann::json report = EvaluateWorkspace(workspace, gt_dir);
+  std::printf("%s", FormatEvalReport(report).c_str());
+  if (!json_file.empty()) WriteJson(json_file, report);
   return 0;
 }
 
