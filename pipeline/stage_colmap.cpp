@@ -90,8 +90,22 @@ StageResult RunMatchingStage(StageContext& ctx) {
   MatchFeatures(database, static_cast<int>(set.images.size()), ctx.config->matching, ctx.threads,
                 ctx.log_file);
   const DatabaseStats stats = ReadDatabaseStats(database);
+  std::vector<std::string> unmatched;
+  for (const auto& [name, pairs] : stats.verified_pairs_per_image)
+    if (pairs == 0) unmatched.push_back(set.source_of.at(name));
+  if (stats.verified_pairs == 0)
+    throw InputError("no two photos show the same scene",
+                     fmt::format("none of the {} photos shares enough matching features with "
+                                 "another one",
+                                 set.images.size()),
+                     "photograph one hand from all around, with overlap between neighbouring "
+                     "photos, on a patterned surface (newspaper, printed cloth)");
+  if (!unmatched.empty())
+    spdlog::warn("matching: {} photos match no other photo and cannot be placed: {}",
+                 unmatched.size(), fmt::join(unmatched, ", "));
   StageResult result;
   result.summary = {{"matched_pairs", stats.matched_pairs},
+                    {"unmatched_images", unmatched},
                     {"verified_pairs", stats.verified_pairs},
                     {"mean_inliers", stats.mean_inliers}};
   result.line = fmt::format("{} verified pairs of {} matched, {:.0f} inliers on average",

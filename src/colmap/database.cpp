@@ -13,6 +13,7 @@ namespace handrig {
 namespace {
 
 constexpr int kSimpleRadialModelId = 2;
+constexpr int64_t kMaxNumImages = 2147483647;
 
 struct Db {
   explicit Db(const std::filesystem::path& path, int flags) {
@@ -103,6 +104,20 @@ DatabaseStats ReadDatabaseStats(const std::filesystem::path& database) {
   if (verified.Step()) {
     stats.verified_pairs = sqlite3_column_int(verified.handle, 0);
     stats.mean_inliers = sqlite3_column_double(verified.handle, 1);
+  }
+  std::map<int64_t, std::string> names;
+  Statement images(db, "SELECT image_id, name FROM images");
+  while (images.Step()) {
+    const auto* name = reinterpret_cast<const char*>(sqlite3_column_text(images.handle, 1));
+    names[sqlite3_column_int64(images.handle, 0)] = name ? name : "";
+    stats.verified_pairs_per_image[name ? name : ""] = 0;
+  }
+  Statement pairs(db, "SELECT pair_id FROM two_view_geometries WHERE rows > 0");
+  while (pairs.Step()) {
+    // COLMAP's pair id: image_id1 * 2147483647 + image_id2, with image_id1 < image_id2.
+    const int64_t pair_id = sqlite3_column_int64(pairs.handle, 0);
+    for (const int64_t id : {pair_id / kMaxNumImages, pair_id % kMaxNumImages})
+      if (const auto it = names.find(id); it != names.end()) ++stats.verified_pairs_per_image[it->second];
   }
   return stats;
 }

@@ -72,7 +72,7 @@ sleep 1
 kill -9 $pid; wait $pid 2>/dev/null
 sleep 0.5
 check "features was interrupted mid-run" test "$(json "$tmp/wk/manifest.json" "m['stages']['features']['status']")" = running
-check "no colmap left running" bash -c "! pgrep -f 'colmap feature_extractor.*$tmp/wk' >/dev/null"
+check "no colmap left running" bash -c "! pgrep -f '[c]olmap feature_extractor.*$tmp/wk' >/dev/null"
 "$handrig" run-pipeline "$sample" -w "$tmp/wk" -c "$cfg" --to features >"$tmp/kill2.log" 2>&1
 check "re-run after kill exits 0" test $? -eq 0
 check "re-run redoes features only" test "$(stage_lines "$tmp/kill2.log")" = "ingest=cached features=ran "
@@ -101,7 +101,12 @@ expect_exit2 "3 good + 5 corrupt" "3 usable" "$tmp/mixed"
 for i in $(seq 1 10); do cp "${files[0]}" "$tmp/dups/copy_$i.jpg"; done
 expect_exit2 "all duplicates" "1 usable" "$tmp/dups"
 /usr/bin/python3 "$src/tests/e2e/make_noise_images.py" "$tmp/noise" 10
-expect_exit2 "unregistrable photos" "could be placed|reconstructed nothing" "$tmp/noise"
+expect_exit2 "unregistrable photos" "no two photos show the same scene" "$tmp/noise"
+mkdir -p "$tmp/half"
+for i in $(seq 0 9); do cp "${files[$i]}" "$tmp/half/"; done
+cp "$tmp/noise"/*.png "$tmp/half/"
+expect_exit2 "half the photos unrelated" "only 10 of 20 photos could be placed" "$tmp/half"
+check "the unplaced photos are named" grep -q "noise_03.png" "$tmp/bad.log"
 
 echo "$passed passed, $failures failed"
 test $failures -eq 0

@@ -98,6 +98,7 @@ struct DatabaseStats {
   int matched_pairs = 0;                           // pairs with raw matches
   int verified_pairs = 0;                          // pairs with a verified two-view geometry
   double mean_inliers = 0;                         // over verified pairs
+  std::map<std::string, int> verified_pairs_per_image;  // image name → verified pairs it is in
 };
 DatabaseStats ReadDatabaseStats(const std::filesystem::path& database);
 
