@@ -66,7 +66,7 @@ StageResult RunFeaturesStage(StageContext& ctx) {
   std::vector<std::string> weak;
   for (const auto& [name, n] : stats.keypoints_per_image) {
     counts.push_back(n);
-    if (n < 300) weak.push_back(name);
+    if (n < 300) weak.push_back(set.source_of.at(name));
   }
   if (!weak.empty())
     spdlog::warn("features: {} photos have fewer than 300 features (blurred or textureless?): {}",
