@@ -5,11 +5,13 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <ctime>
 #include <map>
 #include <optional>
 #include <random>
+#include <set>
 
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
@@ -280,12 +282,22 @@ int RunPipeline(const StageTable& table, const DriverOptions& options) {
     throw InputError("no photos folder given", "the workspace has not ingested any photos yet",
                      "handrig run-pipeline PHOTOS_DIR -w WS");
   const auto start = std::chrono::steady_clock::now();
+  // A stage that is not implemented yet is skipped, and so is every stage that needs it; the
+  // stages that do not depend on it still run.
+  std::set<std::string> not_implemented, waiting;
+  std::vector<std::string> waiting_in_order;
   for (int i = 0; i <= to; ++i) {
     const StageDef& stage = stages[i];
     if (!stage.run) {
-      spdlog::warn("stage {} is not implemented yet: stopping after {}", stage.name,
-                   stages[i - 1].name);
-      break;
+      not_implemented.insert(stage.name);
+      continue;
+    }
+    if (std::any_of(stage.inputs.begin(), stage.inputs.end(), [&](const std::string& in) {
+          return not_implemented.count(in) || waiting.count(in);
+        })) {
+      waiting.insert(stage.name);
+      waiting_in_order.push_back(stage.name);
+      continue;
     }
     const std::string reason = i >= from ? "forced" : session.StaleReason(stage);
     if (reason.empty()) {
@@ -296,6 +308,11 @@ int RunPipeline(const StageTable& table, const DriverOptions& options) {
     spdlog::debug("running {}: {}", stage.name, reason);
     if (const int rc = session.Run(stage); rc != 0) return rc;
   }
+  for (const StageDef& stage : stages)
+    if (not_implemented.count(stage.name)) spdlog::warn("stage {} is not implemented yet", stage.name);
+  if (!waiting.empty())
+    spdlog::warn("not run, since they need a stage that is not implemented yet: {}",
+                 fmt::format("{}", fmt::join(waiting_in_order, ", ")));
   spdlog::info("done in {:.1f} s; workspace {}",
                std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
                session.root().string());

@@ -37,7 +37,7 @@ check ">= 95 % registered" /usr/bin/python3 -c "import sys; sys.exit(not $regist
 check "reprojection error < 1 px" /usr/bin/python3 -c "import sys; sys.exit(not $reprojection < 1.0)"
 check "dense workspace written" test -f "$ws/dense/sparse/cameras.bin"
 check "undistorted images written" test "$(ls "$ws/dense/images" | wc -l)" -ge 23
-check "not-implemented stage reported" grep -q "keypoints2d is not implemented yet" "$tmp/run1.log"
+check "not-implemented stage reported" grep -q "stage keypoints2d is not implemented yet" "$tmp/run1.log"
 check "no placeholder outputs" test ! -e "$ws/keypoints"
 
 # 2. A second run is all cached.

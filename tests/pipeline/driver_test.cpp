@@ -49,6 +49,18 @@ StageTable ToyStages() {
          return StageResult{};
        }},
       {"sfm", 1, {"matching"}, {"d.txt"}, {}},  // not implemented
+      {"undistort", 1, {"sfm"}, {"e.txt"},       // needs a stage that is not implemented
+       [](StageContext& ctx) {
+         ++g_runs["undistort"];
+         WriteText(ctx.Out("e.txt"), "e");
+         return StageResult{};
+       }},
+      {"keypoints2d", 1, {"features"}, {"f.txt"},  // independent of it: runs
+       [](StageContext& ctx) {
+         ++g_runs["keypoints2d"];
+         WriteText(ctx.Out("f.txt"), "f");
+         return StageResult{};
+       }},
   });
 }
 
@@ -78,9 +90,11 @@ class DriverTest : public ::testing::Test {
 
 TEST_F(DriverTest, RunsEveryImplementedStageOnceThenCachesThem) {
   EXPECT_EQ(Run(options_), 0);
-  EXPECT_EQ(g_runs, (std::map<std::string, int>{{"ingest", 1}, {"features", 1}, {"matching", 1}}));
+  EXPECT_EQ(g_runs, (std::map<std::string, int>{
+                        {"ingest", 1}, {"features", 1}, {"matching", 1}, {"keypoints2d", 1}}));
   EXPECT_EQ(ReadFile(options_.workspace / "c.txt"), "2+features+matching");
   EXPECT_FALSE(fs::exists(options_.workspace / "d.txt"));  // not implemented: nothing written
+  EXPECT_FALSE(fs::exists(options_.workspace / "e.txt"));  // waits for it
   EXPECT_EQ(Run(options_), 0);
   EXPECT_EQ(g_runs["ingest"] + g_runs["features"] + g_runs["matching"], 3);
   const Manifest m = LoadManifest();
