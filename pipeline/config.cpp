@@ -10,7 +10,7 @@ namespace handrig {
 
 const std::vector<std::string>& ConfigSections() {
   static const std::vector<std::string> sections = {"ingest", "features", "matching", "sfm",
-                                                    "undistort"};
+                                                    "undistort", "fusion"};
   return sections;
 }
 
@@ -20,6 +20,7 @@ std::vector<Field> Config::SectionFields(std::string_view section) {
   if (section == "matching") return FieldsOf(matching);
   if (section == "sfm") return FieldsOf(sfm);
   if (section == "undistort") return FieldsOf(undistort);
+  if (section == "fusion") return FieldsOf(fusion);
   return {};
 }
 
@@ -29,6 +30,7 @@ void Config::Check() const {
   matching.Check();
   sfm.Check();
   undistort.Check();
+  fusion.Check();
 }
 
 namespace {

@@ -19,6 +19,7 @@ struct Config {
   MatchingOptions matching;
   SfmOptions sfm;
   UndistortOptions undistort;
+  FusionOptions fusion;
 
   // The fields of a stage's section; empty for a stage without options.
   std::vector<Field> SectionFields(std::string_view section);

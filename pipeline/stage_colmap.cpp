@@ -8,6 +8,7 @@
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
 #include "handrig/io/colmap_model.h"
+#include "handrig/io/ply.h"
 #include "pipeline/stages.h"
 
 namespace handrig {
@@ -174,6 +175,20 @@ StageResult RunUndistortStage(StageContext& ctx) {
   StageResult result;
   result.summary = {{"images", model.images.size()}, {"max_side_px", max_side}};
   result.line = fmt::format("{} undistorted images, up to {} px", model.images.size(), max_side);
+  return result;
+}
+
+StageResult RunFusionStage(StageContext& ctx) {
+  const auto fused = ctx.Out("dense/fused.ply");
+  FuseDepthMaps(ctx.In("dense"), fused, ctx.config->fusion, ctx.threads, ctx.log_file);
+  const PointCloud cloud = ReadPlyPointCloud(fused);
+  if (cloud.size() == 0)
+    throw Error("fusion produced no points", "no depth was consistent across enough views",
+                "check the mvs stage's summary; try --set fusion.min_num_pixels=2");
+  StageResult result;
+  result.summary = {{"points", cloud.size()},
+                    {"input_type", EnumToString(ctx.config->fusion.input_type)}};
+  result.line = fmt::format("{} fused points", cloud.size());
   return result;
 }
 

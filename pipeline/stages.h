@@ -60,5 +60,6 @@ StageResult RunFeaturesStage(StageContext& ctx);
 StageResult RunMatchingStage(StageContext& ctx);
 StageResult RunSfmStage(StageContext& ctx);
 StageResult RunUndistortStage(StageContext& ctx);
+StageResult RunFusionStage(StageContext& ctx);
 
 }  // namespace handrig

@@ -60,4 +60,20 @@ void UndistortOptions::Check() const {
   Require(max_image_size >= 256, "undistort.max_image_size", ">= 256 px");
 }
 
+void FusionOptions::Describe(Fields& f) {
+  f("input_type", input_type, "depth maps to fuse: geometric (filtered) or photometric");
+  f("min_num_pixels", min_num_pixels, "views that must agree on a fused point");
+  f("max_reproj_error", max_reproj_error, "px");
+  f("max_depth_error", max_depth_error, "relative depth difference");
+  f("max_normal_error", max_normal_error, "degrees");
+}
+
+void FusionOptions::Check() const {
+  Require(min_num_pixels >= 1, "fusion.min_num_pixels", ">= 1");
+  Require(max_reproj_error > 0, "fusion.max_reproj_error", "> 0 px");
+  Require(max_depth_error > 0 && max_depth_error < 1, "fusion.max_depth_error", "in (0, 1)");
+  Require(max_normal_error > 0 && max_normal_error <= 180, "fusion.max_normal_error",
+          "in (0, 180] degrees");
+}
+
 }  // namespace handrig

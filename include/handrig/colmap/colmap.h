@@ -74,6 +74,24 @@ struct UndistortOptions {
   void Check() const;
 };
 
+enum class DepthMapKind { kGeometric, kPhotometric };
+template <>
+struct EnumNames<DepthMapKind> {
+  static constexpr std::array<std::pair<DepthMapKind, const char*>, 2> kNames{
+      {{DepthMapKind::kGeometric, "geometric"}, {DepthMapKind::kPhotometric, "photometric"}}};
+};
+
+struct FusionOptions {
+  DepthMapKind input_type = DepthMapKind::kGeometric;  // which depth maps to fuse
+  int min_num_pixels = 3;          // views that must agree on a point (COLMAP default 5)
+  double max_reproj_error = 2;     // px
+  double max_depth_error = 0.01;   // relative
+  double max_normal_error = 10;    // degrees
+
+  void Describe(Fields& f);
+  void Check() const;
+};
+
 // One camera as ingest grouped it: SIMPLE_RADIAL with the focal prior from EXIF.
 struct CameraPrior {
   uint32_t camera_id = 0;
@@ -119,5 +137,10 @@ SparseModel RunIncrementalMapper(const std::filesystem::path& database,
 void UndistortImages(const std::filesystem::path& image_dir, const std::filesystem::path& sparse_dir,
                      const std::filesystem::path& out_dir, const UndistortOptions& options,
                      const std::filesystem::path& log_file);
+
+// Runs `colmap stereo_fusion` on a dense workspace (images/, sparse/, stereo/ with depth and
+// normal maps and fusion.cfg) and writes the fused cloud to output_ply (+ output_ply.vis).
+void FuseDepthMaps(const std::filesystem::path& dense_dir, const std::filesystem::path& output_ply,
+                   const FusionOptions& options, int threads, const std::filesystem::path& log_file);
 
 }  // namespace handrig
