@@ -64,6 +64,7 @@ handrig_module(ingest PUBLIC handrig_io)
 handrig_module(colmap PUBLIC handrig_io PRIVATE SQLite::SQLite3)
 handrig_module(synth PUBLIC handrig_geometry)
 handrig_module(eval PUBLIC handrig_geometry)
+handrig_module(mvs PUBLIC handrig_geometry)
 
 # The driver: every implemented module linked into one executable.
 file(GLOB pipeline_srcs CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/pipeline/*.cpp)

@@ -1,0 +1,125 @@
+#pragma once
+// Multi-view PatchMatch stereo on the CPU (ACMH / COLMAP style) for the undistorted workspace
+// WS/dense, writing COLMAP-compatible depth and normal maps.
+//
+// How the stage wrapper calls it (pipeline/stage_mvs.cpp):
+//
+//   MvsOptions options = ...;  options.Check();
+//   DenseScene scene = LoadDenseScene(WS / "dense");   // mvs/dense_io.h: dense/sparse/ (COLMAP
+//                                                      // model, PINHOLE cameras) + dense/images/*
+//   const fs::path stereo = tmp / "stereo";            // moved to WS/dense/stereo on success
+//   MvsSummary summary = RunMvs(scene, options, [&](const MvsViewResult& r) {
+//     WriteViewMaps(stereo, r);  // depth_maps/<image>.<photometric|geometric>.bin and the same
+//   });                          // names in normal_maps/
+//   WriteStereoConfigs(stereo, summary);  // stereo/patch-match.cfg and stereo/fusion.cfg
+//
+// Then `colmap stereo_fusion --workspace_path WS/dense --input_type geometric` (or photometric
+// when geom_consistency is false, see MvsSummary::fusion_input_type) reads the maps.
+//
+// Order of callbacks: one photometric result per view (in the order of scene.views), then, when
+// options.geom_consistency is set, one geometric result per view. A view that cannot be processed
+// (no sparse points, no depth range, no source view, no valid depth) still gets all-zero maps of
+// its size (COLMAP's "no depth"), and a warning in MvsSummary::warnings; a view whose image is
+// missing gets no maps and is left out of fusion.cfg.
+//
+// Frames and units: depth is z-depth in the sparse model's units (the workspace frame), 0 =
+// invalid. Normals are unit vectors in the camera frame (x right, y down, z forward) pointing
+// toward the camera (n · X < 0 for the surface point X), COLMAP's convention; 0 where invalid.
+// Map (row, col) belongs to the ray through pixel centre (col + 0.5, row + 0.5) of the camera
+// (geometry/camera.h), scaled down with the image when it exceeds max_image_size.
+//
+// Memory: all grey images of the scene, plus the photometric depth and normal maps of every view
+// (16 bytes per pixel per view) for the geometric pass. No LRU cache of views yet.
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "handrig/core/options.h"
+#include "handrig/geometry/camera.h"
+#include "handrig/io/colmap_model.h"
+#include "handrig/io/depth_map.h"
+#include <opencv2/core.hpp>
+
+namespace handrig {
+
+enum class MvsRoi { kFull, kHand };
+template <>
+struct EnumNames<MvsRoi> {
+  static constexpr std::array<std::pair<MvsRoi, const char*>, 2> kNames{
+      {{MvsRoi::kFull, "full"}, {MvsRoi::kHand, "hand"}}};
+};
+
+struct MvsOptions {
+  int max_image_size = 1600;     // longest side processed, px (larger images are downscaled)
+  int window_radius = 5;         // NCC window half size, px (window is 2r+1 square)
+  int window_step = 2;           // sample every window_step-th pixel of the window (1 or 2)
+  int num_iterations = 3;        // propagation + refinement sweeps per scale and pass
+  int num_scales = 2;            // coarse-to-fine levels, each half the size of the next
+  int num_source_views = 8;      // source views selected per reference view
+  int num_best_views = 4;        // multi-view cost = mean of the best K source costs
+  double min_triangulation_angle_deg = 2;  // sources whose median angle is smaller are dropped
+  double max_triangulation_angle_deg = 60;  // ... and larger
+  double ncc_sigma_colour = 0.2;  // bilateral weight: grey difference scale (grey in [0, 1])
+  double depth_range_margin = 0.2;  // depth range = sparse depth percentiles 1..99 widened by this
+  bool geom_consistency = true;   // second pass with forward-backward reprojection error
+  double geom_consistency_weight = 0.3;  // cost per pixel of reprojection error (COLMAP's 0.3)
+  double geom_consistency_max_error_px = 3;  // reprojection error is clamped here in the cost
+  double filter_min_ncc = 0.1;    // a source is consistent only when its NCC is at least this
+  int filter_min_consistent_views = 2;  // pixels with fewer consistent sources are zeroed
+  double filter_max_reprojection_error_px = 1;  // geometric: forward-backward error limit
+  double filter_max_depth_rel_diff = 0.01;  // geometric: |d_src_map - d_projected| / d limit
+  MvsRoi roi = MvsRoi::kFull;  // hand: box around foreground sparse points (see ComputeHandRoi)
+  double roi_margin = 0.15;    // hand ROI: box widened by this fraction of its size per side
+
+  void Describe(Fields& f);
+  void Check() const;
+};
+
+// One view of the undistorted workspace.
+struct DenseView {
+  uint32_t image_id = 0;   // id in DenseScene::sparse
+  std::string name;        // image name as in the model (dense/images/<name>)
+  cv::Mat grey;            // CV_32FC1 in [0, 1], the camera's size; empty when the image is missing
+};
+
+struct DenseScene {
+  SparseModel sparse;            // cameras must be PINHOLE or SIMPLE_PINHOLE (undistorted)
+  std::vector<DenseView> views;  // one per registered image, in the order of sparse.images
+};
+
+enum class MapKind { kPhotometric, kGeometric };
+std::string MapKindName(MapKind kind);  // "photometric" | "geometric" (the file name infix)
+
+struct MvsViewResult {
+  MapKind kind = MapKind::kPhotometric;
+  std::string name;                       // image name
+  std::vector<std::string> source_names;  // selected source views
+  FloatMap depth;                         // 1 channel, see the header comment
+  FloatMap normal;                        // 3 channels
+  int num_valid = 0;                      // pixels with depth > 0
+};
+
+struct MvsViewStats {
+  std::string name;
+  std::vector<std::string> source_names;  // empty when the view was not processed
+  bool has_maps = false;                  // false only when the image is missing
+  double depth_min = 0, depth_max = 0;    // depth range searched, model units
+  int roi_pixels = 0;                     // pixels processed at the finest scale
+  int valid_photometric = 0, valid_geometric = 0;
+  double seconds = 0;
+};
+
+struct MvsSummary {
+  std::vector<MvsViewStats> views;     // in the order of scene.views
+  std::vector<std::string> warnings;   // one line per problem view
+  std::string fusion_input_type;       // "geometric" or "photometric"
+  double seconds = 0;
+};
+
+using MvsViewCallback = std::function<void(const MvsViewResult&)>;
+
+// Throws InputError for bad options, Error when the scene has no usable view at all.
+MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
+                  const MvsViewCallback& on_view);
+
+}  // namespace handrig

@@ -1,0 +1,104 @@
+#pragma once
+// The building blocks of PatchMatch stereo, exposed for tests and for reuse.
+//
+// Conventions: pixel coordinates as in geometry/camera.h (centre of the top-left pixel at
+// (0.5, 0.5)); grey values in [0, 1]; a plane hypothesis in the reference camera frame is the set
+// {X : n · X + d = 0} with unit normal n facing the camera, so d = -n · X > 0 for its points.
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+#include "handrig/geometry/camera.h"
+#include "handrig/io/colmap_model.h"
+#include "handrig/io/depth_map.h"
+
+namespace handrig {
+
+// Bilateral support weight of a window sample: exp(-dg² / (2 σc²) - r² / (2 σs²)) with dg the grey
+// difference to the window centre and r² its squared pixel distance from the centre.
+float BilateralWeight(float grey_difference, float squared_distance, float sigma_colour,
+                      float sigma_spatial);
+
+// Weighted normalised cross-correlation of n samples (weights >= 0, need not sum to 1):
+// Σw(a-ā)(b-b̄) / sqrt(Σw(a-ā)² Σw(b-b̄)²) with weighted means ā, b̄. Returns -1 (the worst) when
+// either weighted variance is below kMinNccVariance (a flat patch says nothing).
+inline constexpr float kMinNccVariance = 1e-6f;
+float WeightedNcc(const float* a, const float* b, const float* weights, int n);
+
+// The homography that maps reference pixels to source pixels for points on the plane (n, d) of the
+// reference frame: H = K_src (R - t nᵀ / d) K_ref⁻¹ with (R, t) = src_from_ref. Pixel coordinates
+// with the 0.5 convention on both sides (K as built from the PINHOLE parameters).
+Eigen::Matrix3d PlaneHomography(const Eigen::Matrix3d& k_ref, const Eigen::Matrix3d& k_src,
+                                const Rigid3d& src_from_ref, const Eigen::Vector3d& normal,
+                                double plane_distance);
+
+// K of a PINHOLE / SIMPLE_PINHOLE camera (HR_CHECKs the model).
+Eigen::Matrix3d CalibrationMatrix(const Camera& camera);
+Rigid3d CamFromWorld(const Image& image);
+
+struct SourceView {
+  uint32_t image_id = 0;
+  int shared_points = 0;        // 3D points seen by both views
+  double median_angle_deg = 0;  // median triangulation angle of the shared points
+};
+
+// The source views of `ref_image_id`, best first: images sharing sparse points whose median
+// triangulation angle is in [min_angle_deg, max_angle_deg], ranked by the number of shared points
+// times min(1, median angle / 10°) (very small baselines rank lower), at most max_views.
+std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref_image_id,
+                                          int max_views, double min_angle_deg,
+                                          double max_angle_deg);
+
+struct DepthRange {
+  double min = 0, max = 0;  // z-depth, model units
+  int num_points = 0;       // sparse points the range came from
+  bool valid() const { return min > 0 && max > min; }
+};
+
+// The z-depths of the sparse points seen by the image: [p1 · (1 - margin), p99 · (1 + margin)]
+// (percentiles 1 and 99). Invalid (default) with fewer than 3 points in front of the camera.
+DepthRange ComputeDepthRange(const SparseModel& model, uint32_t image_id, double margin);
+
+// A pixel box [x0, x1) x [y0, y1) (columns, rows).
+struct PixelBox {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  bool empty() const { return x1 <= x0 || y1 <= y0; }
+  int area() const { return empty() ? 0 : (x1 - x0) * (y1 - y0); }
+};
+
+// First version of the hand region of interest: among the sparse points the image sees, those
+// projecting into the central 60 % of the image (the capture is framed on the hand) and no
+// farther than the median depth of those (the hand lies in front of the table or backdrop); the
+// box of their projections, widened by `margin` of its size on every side and clipped to the
+// image. Falls back to the whole image when fewer than 10 points qualify.
+PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double margin);
+
+// A camera with its pose, for map-level operations.
+struct PosedView {
+  Camera camera;  // PINHOLE / SIMPLE_PINHOLE, the size of its maps
+  Rigid3d cam_from_world;
+};
+
+// Forward-backward reprojection error (px) of reference pixel (col, row) with depth `depth`
+// through a source view's depth map: project into the source, read its depth at that pixel,
+// back-project, reproject into the reference. Returns a negative value when the point falls outside
+// the source map, behind it, or on an invalid source depth. `src_rel_depth_diff` (optional) gets
+// |d_src_map - d_projected| / d_projected.
+double ForwardBackwardError(const PosedView& ref, const PosedView& src,
+                            const FloatMap& src_depth, int col, int row, double depth,
+                            double* src_rel_depth_diff = nullptr);
+
+// Keeps a reference depth (and its normal) only when at least min_consistent_views sources agree:
+// forward-backward error <= max_error_px and relative depth difference <= max_rel_diff. Others
+// are set to 0 in depth and normal (normal may be null). Returns the number of pixels zeroed.
+struct GeometricFilterOptions {
+  int min_consistent_views = 2;
+  double max_error_px = 1;
+  double max_rel_diff = 0.01;
+};
+int FilterByGeometricConsistency(const PosedView& ref, const std::vector<PosedView>& sources,
+                                 const std::vector<const FloatMap*>& source_depths,
+                                 const GeometricFilterOptions& options, FloatMap* depth,
+                                 FloatMap* normal);
+
+}  // namespace handrig

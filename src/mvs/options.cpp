@@ -1,0 +1,65 @@
+#include "handrig/mvs/mvs.h"
+
+namespace handrig {
+
+void MvsOptions::Describe(Fields& f) {
+  f("max_image_size", max_image_size, "longest side processed, px; larger images are downscaled");
+  f("window_radius", window_radius, "NCC window half size, px");
+  f("window_step", window_step, "sample every n-th pixel of the NCC window (1 or 2)");
+  f("num_iterations", num_iterations, "propagation + refinement sweeps per scale and pass");
+  f("num_scales", num_scales, "coarse-to-fine levels (1 = full resolution only)");
+  f("num_source_views", num_source_views, "source views selected per reference view");
+  f("num_best_views", num_best_views, "multi-view cost: mean of the best K source costs");
+  f("min_triangulation_angle_deg", min_triangulation_angle_deg,
+    "sources with a smaller median triangulation angle are dropped");
+  f("max_triangulation_angle_deg", max_triangulation_angle_deg,
+    "sources with a larger median triangulation angle are dropped");
+  f("ncc_sigma_colour", ncc_sigma_colour, "bilateral NCC weight: grey difference scale");
+  f("depth_range_margin", depth_range_margin, "sparse depth percentiles 1..99 widened by this");
+  f("geom_consistency", geom_consistency, "run the geometric-consistency pass");
+  f("geom_consistency_weight", geom_consistency_weight, "cost per px of reprojection error");
+  f("geom_consistency_max_error_px", geom_consistency_max_error_px,
+    "reprojection error clamp in the cost, px");
+  f("filter_min_ncc", filter_min_ncc, "a source is photo-consistent when its NCC is at least this");
+  f("filter_min_consistent_views", filter_min_consistent_views,
+    "pixels with fewer consistent sources are zeroed");
+  f("filter_max_reprojection_error_px", filter_max_reprojection_error_px,
+    "geometric filter: forward-backward error limit, px");
+  f("filter_max_depth_rel_diff", filter_max_depth_rel_diff,
+    "geometric filter: relative depth difference limit");
+  f("roi", roi, "full: whole image; hand: box around the foreground sparse points");
+  f("roi_margin", roi_margin, "hand ROI margin, fraction of the box size per side");
+}
+
+void MvsOptions::Check() const {
+  Require(max_image_size >= 64, "mvs.max_image_size", ">= 64");
+  Require(window_radius >= 1 && window_radius <= 10, "mvs.window_radius", "in [1, 10]");
+  Require(window_step == 1 || window_step == 2, "mvs.window_step", "1 or 2");
+  Require(num_iterations >= 1 && num_iterations <= 20, "mvs.num_iterations", "in [1, 20]");
+  Require(num_scales >= 1 && num_scales <= 4, "mvs.num_scales", "in [1, 4]");
+  Require(num_source_views >= 1 && num_source_views <= 32, "mvs.num_source_views", "in [1, 32]");
+  Require(num_best_views >= 1 && num_best_views <= num_source_views, "mvs.num_best_views",
+          "in [1, num_source_views]");
+  Require(min_triangulation_angle_deg >= 0 && min_triangulation_angle_deg < 90,
+          "mvs.min_triangulation_angle_deg", "in [0, 90)");
+  Require(max_triangulation_angle_deg > min_triangulation_angle_deg &&
+              max_triangulation_angle_deg <= 180,
+          "mvs.max_triangulation_angle_deg", "in (min_triangulation_angle_deg, 180]");
+  Require(ncc_sigma_colour > 0, "mvs.ncc_sigma_colour", "> 0");
+  Require(depth_range_margin >= 0 && depth_range_margin < 1, "mvs.depth_range_margin",
+          "in [0, 1)");
+  Require(geom_consistency_weight >= 0, "mvs.geom_consistency_weight", ">= 0");
+  Require(geom_consistency_max_error_px > 0, "mvs.geom_consistency_max_error_px", "> 0");
+  Require(filter_min_ncc >= -1 && filter_min_ncc < 1, "mvs.filter_min_ncc", "in [-1, 1)");
+  Require(filter_min_consistent_views >= 0 && filter_min_consistent_views <= num_source_views,
+          "mvs.filter_min_consistent_views", "in [0, num_source_views]");
+  Require(filter_max_reprojection_error_px > 0, "mvs.filter_max_reprojection_error_px", "> 0");
+  Require(filter_max_depth_rel_diff > 0, "mvs.filter_max_depth_rel_diff", "> 0");
+  Require(roi_margin >= 0 && roi_margin <= 1, "mvs.roi_margin", "in [0, 1]");
+}
+
+std::string MapKindName(MapKind kind) {
+  return kind == MapKind::kPhotometric ? "photometric" : "geometric";
+}
+
+}  // namespace handrig

@@ -1,0 +1,240 @@
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+#include <unordered_map>
+
+#include "handrig/core/error.h"
+#include "handrig/core/threads.h"
+#include "handrig/mvs/patch_match.h"
+
+namespace handrig {
+
+float BilateralWeight(float grey_difference, float squared_distance, float sigma_colour,
+                      float sigma_spatial) {
+  return std::exp(-grey_difference * grey_difference / (2 * sigma_colour * sigma_colour) -
+                  squared_distance / (2 * sigma_spatial * sigma_spatial));
+}
+
+float WeightedNcc(const float* a, const float* b, const float* weights, int n) {
+  double sw = 0, sa = 0, sb = 0;
+  for (int i = 0; i < n; ++i) {
+    sw += weights[i];
+    sa += weights[i] * a[i];
+    sb += weights[i] * b[i];
+  }
+  if (sw <= 0) return -1;
+  const double ma = sa / sw, mb = sb / sw;
+  double cov = 0, va = 0, vb = 0;
+  for (int i = 0; i < n; ++i) {
+    const double da = a[i] - ma, db = b[i] - mb;
+    cov += weights[i] * da * db;
+    va += weights[i] * da * da;
+    vb += weights[i] * db * db;
+  }
+  va /= sw;
+  vb /= sw;
+  if (va < kMinNccVariance || vb < kMinNccVariance) return -1;
+  return static_cast<float>(std::clamp(cov / sw / std::sqrt(va * vb), -1.0, 1.0));
+}
+
+Eigen::Matrix3d PlaneHomography(const Eigen::Matrix3d& k_ref, const Eigen::Matrix3d& k_src,
+                                const Rigid3d& src_from_ref, const Eigen::Vector3d& normal,
+                                double plane_distance) {
+  HR_CHECK(plane_distance != 0, "plane through the camera centre");
+  const Eigen::Matrix3d r = src_from_ref.rotation.toRotationMatrix();
+  return k_src * (r - src_from_ref.translation * normal.transpose() / plane_distance) *
+         k_ref.inverse();
+}
+
+Eigen::Matrix3d CalibrationMatrix(const Camera& camera) {
+  HR_CHECK(camera.model == CameraModel::kPinhole || camera.model == CameraModel::kSimplePinhole,
+           "MVS needs undistorted PINHOLE cameras");
+  const Eigen::Vector2d pp = PrincipalPoint(camera);
+  Eigen::Matrix3d k = Eigen::Matrix3d::Identity();
+  k(0, 0) = FocalLengthX(camera);
+  k(1, 1) = FocalLengthY(camera);
+  k(0, 2) = pp.x();
+  k(1, 2) = pp.y();
+  return k;
+}
+
+Rigid3d CamFromWorld(const Image& image) {
+  return Rigid3d{image.cam_from_world_rotation, image.cam_from_world_translation};
+}
+
+namespace {
+
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  auto mid = v.begin() + v.size() / 2;
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+double Percentile(std::vector<double>& v, double q) {
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[k];
+}
+
+// The 3D points an image sees (each once).
+std::vector<uint64_t> PointsOf(const Image& image) {
+  std::vector<uint64_t> ids;
+  for (uint64_t id : image.point3d_ids)
+    if (id != kNoPoint3D) ids.push_back(id);
+  std::sort(ids.begin(), ids.end());
+  ids.erase(std::unique(ids.begin(), ids.end()), ids.end());
+  return ids;
+}
+
+}  // namespace
+
+std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref_image_id,
+                                          int max_views, double min_angle_deg,
+                                          double max_angle_deg) {
+  const auto ref_it = model.images.find(ref_image_id);
+  HR_CHECK(ref_it != model.images.end(), "unknown reference image");
+  const Eigen::Vector3d ref_centre = ref_it->second.CameraCenter();
+  std::unordered_map<uint32_t, std::vector<double>> angles;  // source id -> angles, degrees
+  for (uint64_t pid : PointsOf(ref_it->second)) {
+    const auto p = model.points.find(pid);
+    if (p == model.points.end()) continue;
+    const Eigen::Vector3d ray_ref = (p->second.xyz - ref_centre).normalized();
+    std::vector<uint32_t> seen;
+    for (const TrackElement& t : p->second.track) {
+      if (t.image_id == ref_image_id) continue;
+      if (std::find(seen.begin(), seen.end(), t.image_id) != seen.end()) continue;
+      seen.push_back(t.image_id);
+      const auto s = model.images.find(t.image_id);
+      if (s == model.images.end()) continue;
+      const Eigen::Vector3d ray_src = (p->second.xyz - s->second.CameraCenter()).normalized();
+      const double angle = std::acos(std::clamp(ray_ref.dot(ray_src), -1.0, 1.0));
+      angles[t.image_id].push_back(angle * 180 / std::numbers::pi);
+    }
+  }
+  std::vector<std::pair<double, SourceView>> ranked;
+  for (auto& [id, a] : angles) {
+    SourceView v{id, static_cast<int>(a.size()), Median(a)};
+    if (v.median_angle_deg < min_angle_deg || v.median_angle_deg > max_angle_deg) continue;
+    ranked.push_back({v.shared_points * std::min(1.0, v.median_angle_deg / 10.0), v});
+  }
+  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first > b.first : a.second.image_id < b.second.image_id;
+  });
+  std::vector<SourceView> out;
+  for (const auto& [score, v] : ranked) {
+    if (static_cast<int>(out.size()) >= max_views) break;
+    out.push_back(v);
+  }
+  return out;
+}
+
+DepthRange ComputeDepthRange(const SparseModel& model, uint32_t image_id, double margin) {
+  const Image& image = model.images.at(image_id);
+  const Rigid3d pose = CamFromWorld(image);
+  std::vector<double> depths;
+  for (uint64_t pid : PointsOf(image)) {
+    const auto p = model.points.find(pid);
+    if (p == model.points.end()) continue;
+    const double z = (pose * p->second.xyz).z();
+    if (z > 0) depths.push_back(z);
+  }
+  DepthRange range;
+  range.num_points = static_cast<int>(depths.size());
+  if (depths.size() < 3) return range;
+  range.min = Percentile(depths, 0.01) * (1 - margin);
+  range.max = Percentile(depths, 0.99) * (1 + margin);
+  if (range.min <= 0) range.min = range.max * 1e-3;
+  return range;
+}
+
+PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double margin) {
+  const Image& image = model.images.at(image_id);
+  const Camera& camera = model.cameras.at(image.camera_id);
+  const PixelBox whole{0, 0, camera.width, camera.height};
+  const Rigid3d pose = CamFromWorld(image);
+  struct Obs {
+    Eigen::Vector2d px;
+    double z;
+  };
+  std::vector<Obs> central;
+  for (uint64_t pid : PointsOf(image)) {
+    const auto p = model.points.find(pid);
+    if (p == model.points.end()) continue;
+    Eigen::Vector2d px;
+    double z = 0;
+    if (!ProjectWorldPoint(camera, pose, p->second.xyz, &px, &z)) continue;
+    if (std::abs(px.x() - camera.width / 2.0) > 0.3 * camera.width ||
+        std::abs(px.y() - camera.height / 2.0) > 0.3 * camera.height)
+      continue;
+    central.push_back({px, z});
+  }
+  if (central.size() < 10) return whole;
+  std::vector<double> z;
+  for (const Obs& o : central) z.push_back(o.z);
+  const double z_med = Median(z);
+  double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
+  for (const Obs& o : central) {
+    if (o.z > z_med) continue;
+    x0 = std::min(x0, o.px.x());
+    y0 = std::min(y0, o.px.y());
+    x1 = std::max(x1, o.px.x());
+    y1 = std::max(y1, o.px.y());
+  }
+  const double mx = margin * (x1 - x0), my = margin * (y1 - y0);
+  PixelBox box{std::max(0, static_cast<int>(std::floor(x0 - mx))),
+               std::max(0, static_cast<int>(std::floor(y0 - my))),
+               std::min(camera.width, static_cast<int>(std::ceil(x1 + mx))),
+               std::min(camera.height, static_cast<int>(std::ceil(y1 + my)))};
+  return box.empty() ? whole : box;
+}
+
+double ForwardBackwardError(const PosedView& ref, const PosedView& src,
+                            const FloatMap& src_depth, int col, int row, double depth,
+                            double* src_rel_depth_diff) {
+  const Eigen::Vector3d ray = CameraRayFromImage(ref.camera, {col + 0.5, row + 0.5});
+  const Eigen::Vector3d world = ref.cam_from_world.Inverse() * (depth * ray);
+  const Eigen::Vector3d in_src = src.cam_from_world * world;
+  if (in_src.z() <= 0) return -1;
+  const Eigen::Vector2d q = ImageFromCamera(src.camera, in_src);
+  const int qc = static_cast<int>(std::floor(q.x())), qr = static_cast<int>(std::floor(q.y()));
+  if (!src_depth.Contains(qr, qc)) return -1;
+  const double ds = src_depth.at(qr, qc);
+  if (ds <= 0) return -1;
+  if (src_rel_depth_diff) *src_rel_depth_diff = std::abs(ds - in_src.z()) / in_src.z();
+  const Eigen::Vector3d back = ds * CameraRayFromImage(src.camera, q);
+  const Eigen::Vector3d in_ref = ref.cam_from_world * (src.cam_from_world.Inverse() * back);
+  if (in_ref.z() <= 0) return -1;
+  return (ImageFromCamera(ref.camera, in_ref) - Eigen::Vector2d(col + 0.5, row + 0.5)).norm();
+}
+
+int FilterByGeometricConsistency(const PosedView& ref, const std::vector<PosedView>& sources,
+                                 const std::vector<const FloatMap*>& source_depths,
+                                 const GeometricFilterOptions& options, FloatMap* depth,
+                                 FloatMap* normal) {
+  HR_CHECK(sources.size() == source_depths.size());
+  std::vector<int> zeroed(depth->height, 0);
+  ParallelFor(0, depth->height, [&](int row) {
+    for (int col = 0; col < depth->width; ++col) {
+      float& d = depth->at(row, col);
+      if (d <= 0) continue;
+      int consistent = 0;
+      for (size_t s = 0; s < sources.size(); ++s) {
+        double rel = 0;
+        const double err =
+            ForwardBackwardError(ref, sources[s], *source_depths[s], col, row, d, &rel);
+        if (err >= 0 && err <= options.max_error_px && rel <= options.max_rel_diff) ++consistent;
+      }
+      if (consistent >= options.min_consistent_views) continue;
+      d = 0;
+      if (normal)
+        for (int ch = 0; ch < 3; ++ch) normal->at(row, col, ch) = 0;
+      ++zeroed[row];
+    }
+  });
+  int total = 0;
+  for (int z : zeroed) total += z;
+  return total;
+}
+
+}  // namespace handrig

@@ -1,0 +1,189 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "handrig/mvs/mvs.h"
+#include "handrig/mvs/patch_match.h"
+#include "synthetic_scene.h"
+
+namespace handrig {
+namespace {
+
+TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
+  MvsOptions options;
+  EXPECT_NO_THROW(options.Check());
+  options.window_step = 3;
+  try {
+    options.Check();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("mvs.window_step"), std::string::npos);
+  }
+  MvsOptions o2;
+  EXPECT_EQ(FieldsOf(o2).size(), 20u);
+  for (const Field& f : FieldsOf(o2))
+    if (f.name == "roi") {
+      EXPECT_EQ(f.type, "full|hand");
+      f.set("hand");
+    }
+  EXPECT_EQ(o2.roi, MvsRoi::kHand);
+}
+
+TEST(Ncc, HandComputedValues) {
+  const float a[] = {1, 2, 3, 4}, up[] = {2, 4, 6, 8}, down[] = {4, 3, 2, 1}, w1[] = {1, 1, 1, 1};
+  EXPECT_NEAR(WeightedNcc(a, up, w1, 4), 1, 1e-6);
+  EXPECT_NEAR(WeightedNcc(a, down, w1, 4), -1, 1e-6);
+  // Unweighted: means 0.5 and 0.75, cov 0.5, variances 1 and 0.75 -> 0.5 / sqrt(0.75).
+  const float b[] = {0, 1, 0, 1}, c[] = {0, 1, 1, 1};
+  EXPECT_NEAR(WeightedNcc(b, c, w1, 4), 0.5 / std::sqrt(0.75), 1e-6);
+  // Weighted (2, 1, 1, 0): means 0.25 and 0.5; Σw·da·db = 0.5, Σw·da² = 0.75, Σw·db² = 1.
+  const float w2[] = {2, 1, 1, 0};
+  EXPECT_NEAR(WeightedNcc(b, c, w2, 4), 0.5 / std::sqrt(0.75), 1e-6);
+  // A flat patch is the worst match, not a division by zero.
+  const float flat[] = {0.5f, 0.5f, 0.5f, 0.5f};
+  EXPECT_EQ(WeightedNcc(a, flat, w1, 4), -1);
+  EXPECT_NEAR(BilateralWeight(0.2f, 25, 0.2f, 5), std::exp(-1.0), 1e-6);
+  EXPECT_NEAR(BilateralWeight(0, 0, 0.2f, 5), 1, 1e-6);
+}
+
+TEST(PlaneHomography, FrontoParallelPlaneIsADisparityShift) {
+  // Source camera b to the right of the reference: t = -b x; plane z = Z, normal (0,0,-1), d = Z.
+  const double f = 500, b = 0.1, z = 2;
+  Eigen::Matrix3d k;
+  k << f, 0, 320, 0, f, 240, 0, 0, 1;
+  Rigid3d src_from_ref;
+  src_from_ref.translation = Eigen::Vector3d(-b, 0, 0);
+  const Eigen::Matrix3d h = PlaneHomography(k, k, src_from_ref, {0, 0, -1}, z);
+  const Eigen::Vector3d q = h * Eigen::Vector3d(100.5, 50.5, 1);
+  EXPECT_NEAR(q.x() / q.z(), 100.5 - f * b / z, 1e-9);  // disparity f b / Z = 25 px
+  EXPECT_NEAR(q.y() / q.z(), 50.5, 1e-9);
+}
+
+TEST(PlaneHomography, MapsPointsOfASlantedPlaneLikeProjection) {
+  const Camera cr{1, CameraModel::kPinhole, 640, 480, {520, 510, 321, 239}};
+  const Camera cs{2, CameraModel::kPinhole, 800, 600, {610, 600, 402, 298}};
+  Rigid3d src_from_ref;
+  src_from_ref.rotation = Eigen::AngleAxisd(0.2, Eigen::Vector3d(0.3, 1, 0.1).normalized());
+  src_from_ref.translation = Eigen::Vector3d(-0.3, 0.05, 0.02);
+  const Eigen::Vector3d n = Eigen::Vector3d(0.2, -0.3, -1).normalized();
+  const Eigen::Vector3d x0(0.1, -0.05, 1.5);
+  const double d = -n.dot(x0);
+  const Eigen::Matrix3d h =
+      PlaneHomography(CalibrationMatrix(cr), CalibrationMatrix(cs), src_from_ref, n, d);
+  for (const Eigen::Vector2d& px : {Eigen::Vector2d(10.5, 20.5), Eigen::Vector2d(321, 239),
+                                   Eigen::Vector2d(600.25, 400.75)}) {
+    const Eigen::Vector3d ray = CameraRayFromImage(cr, px);
+    const Eigen::Vector3d x = ray * (d / -n.dot(ray));  // the plane point on this pixel's ray
+    const Eigen::Vector2d expected = ImageFromCamera(cs, src_from_ref * x);
+    const Eigen::Vector3d q = h * Eigen::Vector3d(px.x(), px.y(), 1);
+    EXPECT_NEAR(q.x() / q.z(), expected.x(), 1e-8);
+    EXPECT_NEAR(q.y() / q.z(), expected.y(), 1e-8);
+  }
+}
+
+// Reference at the origin looking along +z; sources to its right at the given angles (seen from
+// points at depth 1) sharing the given numbers of points.
+SparseModel AngleModel(const std::vector<std::pair<double, int>>& sources) {
+  SparseModel model;
+  model.cameras[1] = Camera{1, CameraModel::kPinhole, 100, 100, {100, 100, 50, 50}};
+  auto add_image = [&](uint32_t id, double x) {
+    Image im;
+    im.id = id;
+    im.camera_id = 1;
+    im.name = "im" + std::to_string(id);
+    im.cam_from_world_translation = Eigen::Vector3d(-x, 0, 0);  // centre at (x, 0, 0)
+    model.images[id] = im;
+  };
+  add_image(1, 0);
+  uint64_t pid = 1;
+  for (size_t s = 0; s < sources.size(); ++s) {
+    const uint32_t id = static_cast<uint32_t>(s + 2);
+    add_image(id, std::tan(sources[s].first * M_PI / 180));
+    for (int k = 0; k < sources[s].second; ++k, ++pid) {
+      Point3D p;
+      p.id = pid;
+      p.xyz = Eigen::Vector3d(0.001 * k, 0.001 * k, 1);
+      for (uint32_t im : {1u, id}) {
+        Image& image = model.images[im];
+        p.track.push_back({im, static_cast<uint32_t>(image.points2d.size())});
+        image.points2d.push_back({50, 50});
+        image.point3d_ids.push_back(pid);
+      }
+      model.points[pid] = p;
+    }
+  }
+  return model;
+}
+
+TEST(SelectSourceViews, RanksBySharedPointsAndDropsTinyBaselines) {
+  // im2: 10°, 50 points; im3: 0.5°, 100 points (too small); im4: 20°, 30 points; im5: 5°, 80
+  // points (score 80 * 0.5 = 40 < 50).
+  const SparseModel model = AngleModel({{10, 50}, {0.5, 100}, {20, 30}, {5, 80}});
+  const auto views = SelectSourceViews(model, 1, 8, 2, 60);
+  ASSERT_EQ(views.size(), 3u);
+  EXPECT_EQ(views[0].image_id, 2u);
+  EXPECT_EQ(views[0].shared_points, 50);
+  EXPECT_NEAR(views[0].median_angle_deg, 10, 0.2);
+  EXPECT_EQ(views[1].image_id, 5u);
+  EXPECT_EQ(views[2].image_id, 4u);
+  EXPECT_EQ(SelectSourceViews(model, 1, 1, 2, 60).size(), 1u);
+  EXPECT_EQ(SelectSourceViews(model, 1, 8, 2, 15).size(), 2u);  // 20° dropped
+}
+
+TEST(ComputeDepthRange, PercentilesWithMargin) {
+  SparseModel model;
+  model.cameras[1] = Camera{1, CameraModel::kPinhole, 100, 100, {100, 100, 50, 50}};
+  Image im;
+  im.id = 1;
+  im.camera_id = 1;
+  for (int k = 1; k <= 100; ++k) {
+    Point3D p;
+    p.id = k;
+    p.xyz = Eigen::Vector3d(0, 0, k);
+    p.track.push_back({1, static_cast<uint32_t>(k - 1)});
+    im.points2d.push_back({50, 50});
+    im.point3d_ids.push_back(k);
+    model.points[k] = p;
+  }
+  model.images[1] = im;
+  // Depths 1..100: the 1 % and 99 % points are the 2nd and 99th smallest (2 and 99).
+  const DepthRange range = ComputeDepthRange(model, 1, 0.1);
+  EXPECT_TRUE(range.valid());
+  EXPECT_EQ(range.num_points, 100);
+  EXPECT_NEAR(range.min, 2 * 0.9, 1e-9);
+  EXPECT_NEAR(range.max, 99 * 1.1, 1e-9);
+  // Two points are not enough.
+  model.images[1].point3d_ids.assign(100, kNoPoint3D);
+  model.images[1].point3d_ids[0] = 5;
+  model.images[1].point3d_ids[1] = 6;
+  EXPECT_FALSE(ComputeDepthRange(model, 1, 0.1).valid());
+}
+
+TEST(GeometricFilter, RemovesInjectedOutliersAndKeepsTheSurface) {
+  test::Surface plane;
+  plane.normal = Eigen::Vector3d(0.2, 0.1, -1).normalized();
+  const auto s = test::MakeScene(plane, 3, 8, 160, 120, 150, 1.0, 50);
+  FloatMap depth = s.gt_depth[1];
+  FloatMap normal = FloatMap::Filled(160, 120, 3, 0.5f);
+  std::mt19937 rng(3);
+  std::vector<std::pair<int, int>> outliers;
+  for (int k = 0; k < 200; ++k) {
+    const int r = 20 + rng() % 80, c = 20 + rng() % 120;
+    depth.at(r, c) *= (k % 2 ? 1.05f : 0.93f);
+    outliers.push_back({r, c});
+  }
+  const int zeroed = FilterByGeometricConsistency(s.posed[1], {s.posed[0], s.posed[2]},
+                                                  {&s.gt_depth[0], &s.gt_depth[2]}, {}, &depth,
+                                                  &normal);
+  for (const auto& [r, c] : outliers) {
+    EXPECT_EQ(depth.at(r, c), 0);
+    EXPECT_EQ(normal.at(r, c, 2), 0);
+  }
+  int kept = 0, total = 0;
+  for (int r = 20; r < 100; ++r)
+    for (int c = 30; c < 130; ++c, ++total) kept += depth.at(r, c) > 0;
+  EXPECT_GT(kept, 0.9 * (total - 200)) << zeroed << " zeroed";
+}
+
+}  // namespace
+}  // namespace handrig
