@@ -1,0 +1,656 @@
+// PatchMatch stereo per reference view: red/black checkerboard propagation with ACMH-style
+// sampling of 8 neighbour regions, random refinement, bilateral NCC over a window, best-K
+// multi-view cost, coarse-to-fine, then a geometric-consistency pass and filters.
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <opencv2/imgproc.hpp>
+
+#include "handrig/core/error.h"
+#include "handrig/core/progress.h"
+#include "handrig/core/threads.h"
+#include "handrig/mvs/mvs.h"
+#include "handrig/mvs/patch_match.h"
+
+namespace handrig {
+namespace {
+
+constexpr int kMaxSamples = 21 * 21;
+constexpr int kMaxSources = 32;
+constexpr float kMaxCost = 2;
+
+// One view at one scale.
+struct Level {
+  int width = 0, height = 0;
+  std::vector<float> grey;  // row-major, [0, 1]
+  Camera camera;            // PINHOLE at this size
+  Eigen::Matrix3f k, k_inv;
+};
+
+struct ViewPyramid {
+  std::vector<Level> levels;  // [0] = finest (after max_image_size)
+  Rigid3d cam_from_world;
+};
+
+Camera ScaledPinhole(const Camera& camera, int width, int height) {
+  const double sx = static_cast<double>(width) / camera.width;
+  const double sy = static_cast<double>(height) / camera.height;
+  const Eigen::Vector2d pp = PrincipalPoint(camera);
+  return Camera{camera.id, CameraModel::kPinhole, width, height,
+                {FocalLengthX(camera) * sx, FocalLengthY(camera) * sy, pp.x() * sx, pp.y() * sy}};
+}
+
+Level MakeLevel(const cv::Mat& grey, const Camera& camera, int width, int height) {
+  Level level;
+  level.width = width;
+  level.height = height;
+  cv::Mat resized;
+  if (grey.cols == width && grey.rows == height)
+    resized = grey;
+  else
+    cv::resize(grey, resized, cv::Size(width, height), 0, 0, cv::INTER_AREA);
+  level.grey.resize(static_cast<size_t>(width) * height);
+  for (int r = 0; r < height; ++r) {
+    const float* row = resized.ptr<float>(r);
+    std::copy(row, row + width, level.grey.begin() + static_cast<size_t>(r) * width);
+  }
+  level.camera = ScaledPinhole(camera, width, height);
+  level.k = CalibrationMatrix(level.camera).cast<float>();
+  level.k_inv = level.k.inverse();
+  return level;
+}
+
+ViewPyramid MakePyramid(const cv::Mat& grey, const Camera& camera, const Image& image,
+                        const MvsOptions& options) {
+  ViewPyramid p;
+  p.cam_from_world = CamFromWorld(image);
+  const double s = std::min(1.0, static_cast<double>(options.max_image_size) /
+                                     std::max(camera.width, camera.height));
+  int w = std::max(2, static_cast<int>(std::lround(camera.width * s)));
+  int h = std::max(2, static_cast<int>(std::lround(camera.height * s)));
+  for (int l = 0; l < options.num_scales; ++l) {
+    if (l > 0 && std::min(w, h) < 64) break;
+    p.levels.push_back(MakeLevel(grey, camera, w, h));
+    w = std::max(2, (w + 1) / 2);
+    h = std::max(2, (h + 1) / 2);
+  }
+  return p;
+}
+
+struct Rng {
+  uint64_t state;
+  explicit Rng(uint64_t seed) : state(seed) {}
+  uint64_t Next() {  // splitmix64
+    uint64_t z = (state += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+  }
+  float Uniform() { return static_cast<float>(Next() >> 40) * (1.0f / 16777216.0f); }  // [0,1)
+};
+
+inline float Sample(const Level& level, float x, float y) {
+  x = std::clamp(x, 0.0f, level.width - 1.001f);
+  y = std::clamp(y, 0.0f, level.height - 1.001f);
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const float fx = x - x0, fy = y - y0;
+  const float* p = level.grey.data() + static_cast<size_t>(y0) * level.width + x0;
+  return (1 - fy) * ((1 - fx) * p[0] + fx * p[1]) +
+         fy * ((1 - fx) * p[level.width] + fx * p[level.width + 1]);
+}
+
+struct SourceCtx {
+  const Level* level = nullptr;
+  Eigen::Matrix3f a;      // K_s R K_r⁻¹
+  Eigen::Vector3f b;      // K_s t
+  Eigen::Matrix3f r;      // src_from_ref rotation
+  Eigen::Vector3f t;      // src_from_ref translation
+  const FloatMap* depth = nullptr;  // geometric pass: the source's depth map (this level's size)
+};
+
+// Hypotheses of one reference view at one level: depth, normal (interleaved xyz), cost.
+struct Hypotheses {
+  int width = 0, height = 0;
+  std::vector<float> depth, normal, cost;
+  void Resize(int w, int h) {
+    width = w;
+    height = h;
+    depth.assign(static_cast<size_t>(w) * h, 0);
+    normal.assign(3 * static_cast<size_t>(w) * h, 0);
+    cost.assign(static_cast<size_t>(w) * h, kMaxCost);
+  }
+};
+
+// Reference window of one pixel: weights (sum 1) and centred grey values.
+struct Window {
+  float w[kMaxSamples];
+  float centred[kMaxSamples];
+  float var = 0;
+};
+
+class PatchMatcher {
+ public:
+  PatchMatcher(const Level& ref, const Rigid3d& ref_pose, const std::vector<SourceCtx>& sources,
+               const DepthRange& range, const PixelBox& roi, const MvsOptions& options,
+               bool geometric)
+      : ref_(ref),
+        sources_(sources),
+        range_(range),
+        roi_(roi),
+        options_(options),
+        geometric_(geometric) {
+    (void)ref_pose;
+    for (int dy = -options.window_radius; dy <= options.window_radius; dy += options.window_step)
+      for (int dx = -options.window_radius; dx <= options.window_radius;
+           dx += options.window_step)
+        offsets_.push_back({dx, dy});
+    best_k_ = std::min<int>(options.num_best_views, static_cast<int>(sources.size()));
+    // ACMH: 4 V-shaped near regions and 4 far line regions, one per direction; every offset has
+    // an odd Manhattan distance, so it is a pixel of the other checkerboard colour.
+    const std::vector<std::array<int, 2>> near = {{-1, 0},  {-2, -1}, {-2, 1}, {-3, 0},
+                                                  {-3, -2}, {-3, 2},  {-4, -1}, {-4, 1}};
+    std::vector<std::array<int, 2>> far;
+    for (int d = 5; d <= 25; d += 2) far.push_back({-d, 0});
+    for (int rot = 0; rot < 4; ++rot) {
+      regions_.push_back(Rotate(near, rot));
+      regions_.push_back(Rotate(far, rot));
+    }
+  }
+
+  bool InRoi(int c, int r) const { return c >= roi_.x0 && c < roi_.x1 && r >= roi_.y0 && r < roi_.y1; }
+
+  Eigen::Vector3f Ray(int c, int r) const {
+    return ref_.k_inv * Eigen::Vector3f(c + 0.5f, r + 0.5f, 1.0f);
+  }
+
+  void RandomNormal(Rng& rng, const Eigen::Vector3f& ray, float* n) const {
+    const float z = 2 * rng.Uniform() - 1, phi = 2 * std::numbers::pi_v<float> * rng.Uniform();
+    const float s = std::sqrt(std::max(0.0f, 1 - z * z));
+    Eigen::Vector3f v(s * std::cos(phi), s * std::sin(phi), z);
+    if (v.dot(ray) > 0) v = -v;
+    n[0] = v.x(), n[1] = v.y(), n[2] = v.z();
+  }
+
+  float RandomDepth(Rng& rng) const {
+    const float inv_min = 1.0f / range_.max, inv_max = 1.0f / range_.min;
+    return 1.0f / (inv_min + rng.Uniform() * (inv_max - inv_min));
+  }
+
+  // Fills the reference window of pixel (c, r).
+  void BuildWindow(int c, int r, Window* win) const {
+    const float g0 = ref_.grey[static_cast<size_t>(r) * ref_.width + c];
+    const float sigma_s = static_cast<float>(options_.window_radius);
+    const float sigma_c = static_cast<float>(options_.ncc_sigma_colour);
+    float sw = 0, sg = 0;
+    const int n = static_cast<int>(offsets_.size());
+    for (int i = 0; i < n; ++i) {
+      const int x = std::clamp(c + offsets_[i][0], 0, ref_.width - 1);
+      const int y = std::clamp(r + offsets_[i][1], 0, ref_.height - 1);
+      const float g = ref_.grey[static_cast<size_t>(y) * ref_.width + x];
+      const float d2 = static_cast<float>(offsets_[i][0] * offsets_[i][0] +
+                                          offsets_[i][1] * offsets_[i][1]);
+      win->w[i] = BilateralWeight(g - g0, d2, sigma_c, sigma_s);
+      win->centred[i] = g;
+      sw += win->w[i];
+      sg += win->w[i] * g;
+    }
+    const float mean = sg / sw;
+    float var = 0;
+    for (int i = 0; i < n; ++i) {
+      win->w[i] /= sw;
+      win->centred[i] -= mean;
+      var += win->w[i] * win->centred[i] * win->centred[i];
+    }
+    win->var = var;
+  }
+
+  // Multi-view cost of hypothesis (depth, n) at pixel (c, r); per_source (optional) receives the
+  // photometric cost 1 - NCC of every source.
+  float Cost(const Window& win, int c, int r, float depth, const float* n,
+             float* per_source = nullptr) const {
+    const Eigen::Vector3f ray = Ray(c, r);
+    const Eigen::Vector3f normal(n[0], n[1], n[2]);
+    const Eigen::Vector3f x = depth * ray;
+    const float d = -normal.dot(x);
+    float costs[kMaxSources];
+    const int ns = static_cast<int>(sources_.size());
+    const bool flat = win.var < kMinNccVariance;
+    if (d <= 0 || flat) {
+      if (per_source) std::fill(per_source, per_source + ns, kMaxCost);
+      return kMaxCost;
+    }
+    const Eigen::RowVector3f m = normal.transpose() * ref_.k_inv / d;
+    const float u = c + 0.5f, v = r + 0.5f;
+    const int n_samples = static_cast<int>(offsets_.size());
+    for (int s = 0; s < ns; ++s) {
+      const SourceCtx& src = sources_[s];
+      const Eigen::Matrix3f h = src.a - src.b * m;
+      const Eigen::Vector3f p0 = h * Eigen::Vector3f(u, v, 1);
+      float cost = kMaxCost;
+      if (p0.z() > 0) {
+        const float cx = p0.x() / p0.z(), cy = p0.y() / p0.z();
+        if (cx >= 0 && cy >= 0 && cx < src.level->width && cy < src.level->height) {
+          const Eigen::Vector3f hx = h.col(0), hy = h.col(1);
+          float s1 = 0, s2 = 0, s3 = 0;
+          for (int i = 0; i < n_samples; ++i) {
+            const float ox = static_cast<float>(offsets_[i][0]);
+            const float oy = static_cast<float>(offsets_[i][1]);
+            const float qx = p0.x() + ox * hx.x() + oy * hy.x();
+            const float qy = p0.y() + ox * hx.y() + oy * hy.y();
+            const float qz = p0.z() + ox * hx.z() + oy * hy.z();
+            const float inv = 1.0f / qz;
+            const float g = Sample(*src.level, qx * inv - 0.5f, qy * inv - 0.5f);
+            const float wg = win.w[i] * g;
+            s1 += wg;
+            s2 += wg * g;
+            s3 += win.centred[i] * wg;
+          }
+          const float var_s = s2 - s1 * s1;
+          if (var_s >= kMinNccVariance)
+            cost = 1 - std::clamp(s3 / std::sqrt(win.var * var_s), -1.0f, 1.0f);
+        }
+      }
+      if (per_source) per_source[s] = cost;
+      if (geometric_) cost += static_cast<float>(options_.geom_consistency_weight) *
+                              GeometricError(x, u, v, src);
+      costs[s] = cost;
+    }
+    std::partial_sort(costs, costs + best_k_, costs + ns);
+    float sum = 0;
+    for (int k = 0; k < best_k_; ++k) sum += costs[k];
+    return sum / best_k_;
+  }
+
+  // Forward-backward reprojection error through the source depth map, clamped.
+  float GeometricError(const Eigen::Vector3f& x, float u, float v, const SourceCtx& src) const {
+    const float max_err = static_cast<float>(options_.geom_consistency_max_error_px);
+    const Eigen::Vector3f xs = src.r * x + src.t;
+    if (xs.z() <= 0) return max_err;
+    const Eigen::Vector3f q = src.level->k * (xs / xs.z());
+    const int qc = static_cast<int>(std::floor(q.x())), qr = static_cast<int>(std::floor(q.y()));
+    if (qc < 0 || qr < 0 || qc >= src.depth->width || qr >= src.depth->height) return max_err;
+    const float ds = src.depth->data[static_cast<size_t>(qr) * src.depth->width + qc];
+    if (ds <= 0) return max_err;
+    const Eigen::Vector3f back = ds * (src.level->k_inv * Eigen::Vector3f(q.x(), q.y(), 1));
+    const Eigen::Vector3f xr = src.r.transpose() * (back - src.t);
+    if (xr.z() <= 0) return max_err;
+    const Eigen::Vector3f p = ref_.k * (xr / xr.z());
+    const float err = std::hypot(p.x() - u, p.y() - v);
+    return std::min(err, max_err);
+  }
+
+  // Computes the costs of the current hypotheses; pixels without a depth get a random one.
+  void Initialise(Hypotheses* hyp, uint64_t seed) const {
+    ParallelFor(roi_.y0, roi_.y1, [&](int r) {
+      Window win;
+      for (int c = roi_.x0; c < roi_.x1; ++c) {
+        const size_t i = static_cast<size_t>(r) * hyp->width + c;
+        float* n = &hyp->normal[3 * i];
+        const Eigen::Vector3f ray = Ray(c, r);
+        const bool usable = hyp->depth[i] >= range_.min && hyp->depth[i] <= range_.max &&
+                            Eigen::Vector3f(n[0], n[1], n[2]).dot(ray) < 0;
+        if (!usable) {
+          Rng rng(seed ^ (i * 0x2545f4914f6cdd1dull));
+          hyp->depth[i] = RandomDepth(rng);
+          RandomNormal(rng, ray, n);
+        }
+        BuildWindow(c, r, &win);
+        hyp->cost[i] = Cost(win, c, r, hyp->depth[i], n);
+      }
+    });
+  }
+
+  void Iterate(Hypotheses* hyp, int iteration, uint64_t seed) const {
+    for (int colour = 0; colour < 2; ++colour) {
+      ParallelFor(roi_.y0, roi_.y1, [&](int r) {
+        Window win;
+        int c0 = roi_.x0 + ((roi_.x0 + r + colour) & 1);
+        for (int c = c0; c < roi_.x1; c += 2) UpdatePixel(hyp, c, r, iteration, seed, &win);
+      });
+    }
+  }
+
+  void UpdatePixel(Hypotheses* hyp, int c, int r, int iteration, uint64_t seed,
+                   Window* win) const {
+    const size_t i = static_cast<size_t>(r) * hyp->width + c;
+    BuildWindow(c, r, win);
+    const Eigen::Vector3f ray = Ray(c, r);
+    float best_cost = hyp->cost[i], best_depth = hyp->depth[i];
+    float best_n[3] = {hyp->normal[3 * i], hyp->normal[3 * i + 1], hyp->normal[3 * i + 2]};
+    auto consider = [&](float depth, const float* n) {
+      if (!(depth >= range_.min && depth <= range_.max)) return;
+      const float cost = Cost(*win, c, r, depth, n);
+      if (cost < best_cost) {
+        best_cost = cost;
+        best_depth = depth;
+        std::copy(n, n + 3, best_n);
+      }
+    };
+    // Propagation: from each region the neighbour with the lowest cost, its plane extended.
+    for (const auto& region : regions_) {
+      int best_j = -1;
+      float region_cost = kMaxCost;
+      for (const auto& [dr, dc] : region) {
+        const int rr = r + dr, cc = c + dc;
+        if (!InRoi(cc, rr)) continue;
+        const size_t j = static_cast<size_t>(rr) * hyp->width + cc;
+        if (hyp->cost[j] < region_cost) {
+          region_cost = hyp->cost[j];
+          best_j = static_cast<int>(j);
+        }
+      }
+      if (best_j < 0) continue;
+      const float* n = &hyp->normal[3 * best_j];
+      const Eigen::Vector3f nv(n[0], n[1], n[2]);
+      const int jc = best_j % hyp->width, jr = best_j / hyp->width;
+      const float denom = nv.dot(ray);
+      if (denom >= -1e-3f) continue;
+      const float depth = hyp->depth[best_j] * nv.dot(Ray(jc, jr)) / denom;
+      consider(depth, n);
+    }
+    // Refinement: random and perturbed depths and normals (ACMH's combinations).
+    Rng rng(seed ^ ((i + 1) * 0x9e3779b97f4a7c15ull) ^ (static_cast<uint64_t>(iteration) << 56));
+    const float p = 0.1f / static_cast<float>(1 << std::min(iteration, 10));
+    float rand_n[3], pert_n[3];
+    RandomNormal(rng, ray, rand_n);
+    {
+      Eigen::Vector3f v(best_n[0] + p * (2 * rng.Uniform() - 1), best_n[1] + p * (2 * rng.Uniform() - 1),
+                        best_n[2] + p * (2 * rng.Uniform() - 1));
+      v.normalize();
+      if (v.dot(ray) >= 0) v = Eigen::Vector3f(best_n[0], best_n[1], best_n[2]);
+      pert_n[0] = v.x(), pert_n[1] = v.y(), pert_n[2] = v.z();
+    }
+    const float rand_d = RandomDepth(rng);
+    const float pert_d = best_depth * (1 + p * (2 * rng.Uniform() - 1));
+    const float cur_d = best_depth;
+    const float cur_n[3] = {best_n[0], best_n[1], best_n[2]};
+    consider(rand_d, cur_n);
+    consider(cur_d, rand_n);
+    consider(pert_d, cur_n);
+    consider(cur_d, pert_n);
+    consider(pert_d, pert_n);
+    hyp->cost[i] = best_cost;
+    hyp->depth[i] = best_depth;
+    std::copy(best_n, best_n + 3, &hyp->normal[3 * i]);
+  }
+
+  // Zeroes pixels with fewer than filter_min_consistent_views sources whose NCC reaches
+  // filter_min_ncc; returns the maps (depth, normal) of the level.
+  void PhotometricFilter(Hypotheses* hyp) const {
+    const float max_cost = 1 - static_cast<float>(options_.filter_min_ncc);
+    ParallelFor(roi_.y0, roi_.y1, [&](int r) {
+      Window win;
+      float per_source[kMaxSources];
+      for (int c = roi_.x0; c < roi_.x1; ++c) {
+        const size_t i = static_cast<size_t>(r) * hyp->width + c;
+        BuildWindow(c, r, &win);
+        Cost(win, c, r, hyp->depth[i], &hyp->normal[3 * i], per_source);
+        int consistent = 0;
+        for (size_t s = 0; s < sources_.size(); ++s) consistent += per_source[s] <= max_cost;
+        if (consistent < options_.filter_min_consistent_views) hyp->depth[i] = 0;
+      }
+    });
+  }
+
+ private:
+  static std::vector<std::array<int, 2>> Rotate(std::vector<std::array<int, 2>> offsets,
+                                                int times) {
+    for (int t = 0; t < times; ++t)
+      for (auto& o : offsets) o = {o[1], -o[0]};
+    return offsets;
+  }
+
+  const Level& ref_;
+  const std::vector<SourceCtx>& sources_;
+  DepthRange range_;
+  PixelBox roi_;
+  const MvsOptions& options_;
+  bool geometric_;
+  int best_k_ = 1;
+  std::vector<std::array<int, 2>> offsets_;
+  std::vector<std::vector<std::array<int, 2>>> regions_;
+};
+
+std::vector<SourceCtx> MakeSources(const ViewPyramid& ref, int level,
+                                   const std::vector<const ViewPyramid*>& sources,
+                                   const std::vector<const FloatMap*>& depths) {
+  std::vector<SourceCtx> out;
+  const Level& r = ref.levels[level];
+  for (size_t s = 0; s < sources.size(); ++s) {
+    const Level& l = sources[s]->levels[std::min<size_t>(level, sources[s]->levels.size() - 1)];
+    const Rigid3d src_from_ref = sources[s]->cam_from_world * ref.cam_from_world.Inverse();
+    SourceCtx c;
+    c.level = &l;
+    c.r = src_from_ref.rotation.toRotationMatrix().cast<float>();
+    c.t = src_from_ref.translation.cast<float>();
+    c.a = l.k * c.r * r.k_inv;
+    c.b = l.k * c.t;
+    c.depth = depths.empty() ? nullptr : depths[s];
+    out.push_back(c);
+  }
+  return out;
+}
+
+PixelBox ScaleBox(const PixelBox& box, int from_w, int from_h, int to_w, int to_h) {
+  const double sx = static_cast<double>(to_w) / from_w, sy = static_cast<double>(to_h) / from_h;
+  PixelBox b{static_cast<int>(std::floor(box.x0 * sx)), static_cast<int>(std::floor(box.y0 * sy)),
+             static_cast<int>(std::ceil(box.x1 * sx)), static_cast<int>(std::ceil(box.y1 * sy))};
+  b.x0 = std::clamp(b.x0, 0, to_w), b.x1 = std::clamp(b.x1, 0, to_w);
+  b.y0 = std::clamp(b.y0, 0, to_h), b.y1 = std::clamp(b.y1, 0, to_h);
+  return b;
+}
+
+// Nearest-neighbour upsampling of the hypotheses to the next finer level.
+Hypotheses Upsample(const Hypotheses& coarse, int width, int height) {
+  Hypotheses fine;
+  fine.Resize(width, height);
+  for (int r = 0; r < height; ++r) {
+    const int cr = std::min(coarse.height - 1, r * coarse.height / height);
+    for (int c = 0; c < width; ++c) {
+      const int cc = std::min(coarse.width - 1, c * coarse.width / width);
+      const size_t i = static_cast<size_t>(r) * width + c;
+      const size_t j = static_cast<size_t>(cr) * coarse.width + cc;
+      fine.depth[i] = coarse.depth[j];
+      for (int k = 0; k < 3; ++k) fine.normal[3 * i + k] = coarse.normal[3 * j + k];
+    }
+  }
+  return fine;
+}
+
+void ToMaps(const Hypotheses& hyp, const PixelBox& roi, FloatMap* depth, FloatMap* normal) {
+  *depth = FloatMap::Filled(hyp.width, hyp.height, 1, 0);
+  *normal = FloatMap::Filled(hyp.width, hyp.height, 3, 0);
+  for (int r = roi.y0; r < roi.y1; ++r)
+    for (int c = roi.x0; c < roi.x1; ++c) {
+      const size_t i = static_cast<size_t>(r) * hyp.width + c;
+      if (hyp.depth[i] <= 0) continue;
+      depth->at(r, c) = hyp.depth[i];
+      for (int k = 0; k < 3; ++k) normal->at(r, c, k) = hyp.normal[3 * i + k];
+    }
+}
+
+int CountValid(const FloatMap& depth) {
+  return static_cast<int>(std::count_if(depth.data.begin(), depth.data.end(),
+                                        [](float d) { return d > 0; }));
+}
+
+struct ViewState {
+  bool usable = false;  // has an image, a depth range and sources
+  DepthRange range;
+  PixelBox roi;  // at level 0
+  std::vector<size_t> sources;  // indices into scene.views
+  FloatMap depth, normal;       // photometric result (level 0)
+};
+
+}  // namespace
+
+MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
+                  const MvsViewCallback& on_view) {
+  options.Check();
+  const auto start = std::chrono::steady_clock::now();
+  MvsSummary summary;
+  summary.fusion_input_type = options.geom_consistency ? "geometric" : "photometric";
+  const size_t nv = scene.views.size();
+  std::vector<ViewPyramid> pyramids(nv);
+  std::map<uint32_t, size_t> index_of;
+  for (size_t v = 0; v < nv; ++v) {
+    const DenseView& view = scene.views[v];
+    index_of[view.image_id] = v;
+    if (view.grey.empty()) continue;
+    const Image& image = scene.sparse.images.at(view.image_id);
+    const Camera& camera = scene.sparse.cameras.at(image.camera_id);
+    HR_CHECK(view.grey.type() == CV_32FC1 && view.grey.cols == camera.width &&
+                 view.grey.rows == camera.height,
+             "grey image of " + view.name + " must be CV_32FC1 of its camera's size");
+    pyramids[v] = MakePyramid(view.grey, camera, image, options);
+  }
+
+  std::vector<ViewState> states(nv);
+  summary.views.resize(nv);
+  auto warn = [&](const std::string& text) {
+    spdlog::warn("mvs: {}", text);
+    summary.warnings.push_back(text);
+  };
+  auto emit = [&](MapKind kind, size_t v, const FloatMap& depth, const FloatMap& normal) {
+    MvsViewResult result{kind, scene.views[v].name, summary.views[v].source_names, depth, normal,
+                         CountValid(depth)};
+    if (on_view) on_view(result);
+    return result.num_valid;
+  };
+
+  Progress progress("mvs", static_cast<long>(nv * (options.geom_consistency ? 2 : 1)));
+  for (size_t v = 0; v < nv; ++v) {
+    const auto view_start = std::chrono::steady_clock::now();
+    const DenseView& view = scene.views[v];
+    MvsViewStats& stats = summary.views[v];
+    ViewState& st = states[v];
+    stats.name = view.name;
+    if (view.grey.empty()) {
+      warn(view.name + ": image missing, no depth map");
+      progress.Tick();
+      continue;
+    }
+    stats.has_maps = true;
+    const Level& l0 = pyramids[v].levels[0];
+    st.depth = FloatMap::Filled(l0.width, l0.height, 1, 0);
+    st.normal = FloatMap::Filled(l0.width, l0.height, 3, 0);
+    st.range = ComputeDepthRange(scene.sparse, view.image_id, options.depth_range_margin);
+    stats.depth_min = st.range.min;
+    stats.depth_max = st.range.max;
+    for (const SourceView& s :
+         SelectSourceViews(scene.sparse, view.image_id, options.num_source_views + 4,
+                           options.min_triangulation_angle_deg,
+                           options.max_triangulation_angle_deg)) {
+      const size_t si = index_of.count(s.image_id) ? index_of[s.image_id] : nv;
+      if (si == nv || scene.views[si].grey.empty()) continue;
+      if (static_cast<int>(st.sources.size()) >= options.num_source_views) break;
+      st.sources.push_back(si);
+      stats.source_names.push_back(scene.views[si].name);
+    }
+    if (!st.range.valid()) {
+      warn(view.name + ": " + std::to_string(st.range.num_points) +
+           " sparse points, no depth range; empty depth map");
+    } else if (st.sources.empty()) {
+      warn(view.name + ": no source view with enough shared points and baseline; empty depth map");
+    } else {
+      st.usable = true;
+      const Camera& camera = scene.sparse.cameras.at(scene.sparse.images.at(view.image_id).camera_id);
+      PixelBox roi{0, 0, camera.width, camera.height};
+      if (options.roi == MvsRoi::kHand)
+        roi = ComputeHandRoi(scene.sparse, view.image_id, options.roi_margin);
+      st.roi = ScaleBox(roi, camera.width, camera.height, l0.width, l0.height);
+      std::vector<const ViewPyramid*> srcs;
+      for (size_t si : st.sources) srcs.push_back(&pyramids[si]);
+      Hypotheses hyp;
+      const int levels = static_cast<int>(pyramids[v].levels.size());
+      for (int level = levels - 1; level >= 0; --level) {
+        const Level& ref = pyramids[v].levels[level];
+        const PixelBox box = ScaleBox(st.roi, l0.width, l0.height, ref.width, ref.height);
+        if (level == levels - 1)
+          hyp.Resize(ref.width, ref.height);
+        else
+          hyp = Upsample(hyp, ref.width, ref.height);
+        const std::vector<SourceCtx> ctx = MakeSources(pyramids[v], level, srcs, {});
+        PatchMatcher matcher(ref, pyramids[v].cam_from_world, ctx, st.range, box, options, false);
+        const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ (static_cast<uint64_t>(level) << 24);
+        matcher.Initialise(&hyp, seed);
+        for (int it = 0; it < options.num_iterations; ++it)
+          matcher.Iterate(&hyp, it + (level < levels - 1 ? 2 : 0), seed + it + 1);
+        if (level == 0) matcher.PhotometricFilter(&hyp);
+      }
+      stats.roi_pixels = st.roi.area();
+      ToMaps(hyp, st.roi, &st.depth, &st.normal);
+    }
+    stats.valid_photometric = emit(MapKind::kPhotometric, v, st.depth, st.normal);
+    if (st.usable && stats.valid_photometric == 0) warn(view.name + ": no valid photometric depth");
+    stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - view_start).count();
+    spdlog::debug("mvs: {} photometric: {} valid px of {} in the ROI, {} sources, {:.1f} s",
+                  view.name, stats.valid_photometric, stats.roi_pixels, st.sources.size(),
+                  stats.seconds);
+    progress.Tick();
+  }
+
+  if (options.geom_consistency) {
+    std::vector<FloatMap> geometric_depth(nv);
+    for (size_t v = 0; v < nv; ++v) {
+      const auto view_start = std::chrono::steady_clock::now();
+      MvsViewStats& stats = summary.views[v];
+      ViewState& st = states[v];
+      if (!stats.has_maps) {
+        progress.Tick();
+        continue;
+      }
+      FloatMap depth = st.depth, normal = st.normal;
+      if (st.usable) {
+        const Level& ref = pyramids[v].levels[0];
+        std::vector<const ViewPyramid*> srcs;
+        std::vector<const FloatMap*> src_depths;
+        std::vector<PosedView> posed;
+        for (size_t si : st.sources) {
+          srcs.push_back(&pyramids[si]);
+          src_depths.push_back(&states[si].depth);
+          posed.push_back({pyramids[si].levels[0].camera, pyramids[si].cam_from_world});
+        }
+        Hypotheses hyp;
+        hyp.Resize(ref.width, ref.height);
+        for (int r = 0; r < ref.height; ++r)
+          for (int c = 0; c < ref.width; ++c) {
+            const size_t i = static_cast<size_t>(r) * ref.width + c;
+            hyp.depth[i] = st.depth.at(r, c);
+            for (int k = 0; k < 3; ++k) hyp.normal[3 * i + k] = st.normal.at(r, c, k);
+          }
+        const std::vector<SourceCtx> ctx = MakeSources(pyramids[v], 0, srcs, src_depths);
+        PatchMatcher matcher(ref, pyramids[v].cam_from_world, ctx, st.range, st.roi, options, true);
+        const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ 0xfeedull;
+        matcher.Initialise(&hyp, seed);
+        for (int it = 0; it < options.num_iterations; ++it)
+          matcher.Iterate(&hyp, it + 2, seed + it + 1);
+        ToMaps(hyp, st.roi, &depth, &normal);
+        const GeometricFilterOptions filter{options.filter_min_consistent_views,
+                                            options.filter_max_reprojection_error_px,
+                                            options.filter_max_depth_rel_diff};
+        FilterByGeometricConsistency({ref.camera, pyramids[v].cam_from_world}, posed, src_depths,
+                                     filter, &depth, &normal);
+      }
+      stats.valid_geometric = emit(MapKind::kGeometric, v, depth, normal);
+      if (st.usable && stats.valid_geometric == 0) warn(stats.name + ": no valid geometric depth");
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - view_start).count();
+      stats.seconds += secs;
+      spdlog::debug("mvs: {} geometric: {} valid px, {:.1f} s", stats.name, stats.valid_geometric,
+                    secs);
+      progress.Tick();
+    }
+  }
+  if (std::none_of(states.begin(), states.end(), [](const ViewState& s) { return s.usable; }))
+    throw Error("mvs: no view could be processed",
+                "every view lacks its image, sparse points or a source view with baseline",
+                "check WS/dense/sparse and WS/dense/images (re-run the undistort stage)");
+  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return summary;
+}
+
+}  // namespace handrig

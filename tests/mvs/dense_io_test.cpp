@@ -1,0 +1,76 @@
+#include "handrig/mvs/dense_io.h"
+
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "handrig/io/image.h"
+
+namespace handrig {
+namespace {
+namespace fs = std::filesystem;
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+TEST(DenseIo, WritesColmapLayoutAndConfigs) {
+  const fs::path dir = fs::temp_directory_path() / "handrig_mvs_dense_io_test";
+  fs::remove_all(dir);
+  MvsViewResult r;
+  r.kind = MapKind::kGeometric;
+  r.name = "a.jpg";
+  r.depth = FloatMap::Filled(4, 3, 1, 0);
+  r.depth.at(1, 2) = 0.5f;
+  r.normal = FloatMap::Filled(4, 3, 3, 0);
+  r.normal.at(1, 2, 2) = -1;
+  WriteViewMaps(dir, r);
+  const FloatMap d = ReadColmapMap(dir / "depth_maps" / "a.jpg.geometric.bin");
+  EXPECT_EQ(d.width, 4);
+  EXPECT_EQ(d.at(1, 2), 0.5f);
+  EXPECT_EQ(ReadColmapMap(dir / "normal_maps" / "a.jpg.geometric.bin").at(1, 2, 2), -1);
+
+  MvsSummary summary;
+  summary.views.push_back({"a.jpg", {"b.jpg", "c.jpg"}, true});
+  summary.views.push_back({"b.jpg", {}, true});
+  summary.views.push_back({"c.jpg", {"a.jpg"}, false});
+  WriteStereoConfigs(dir, summary);
+  EXPECT_EQ(Slurp(dir / "patch-match.cfg"),
+            "a.jpg\nb.jpg, c.jpg\nb.jpg\n__auto__, 20\nc.jpg\na.jpg\n");
+  EXPECT_EQ(Slurp(dir / "fusion.cfg"), "a.jpg\nb.jpg\n");
+  fs::remove_all(dir);
+}
+
+TEST(DenseIo, LoadsAWorkspaceAndSkipsMissingImages) {
+  const fs::path dir = fs::temp_directory_path() / "handrig_mvs_load_test";
+  fs::remove_all(dir);
+  SparseModel model;
+  model.cameras[1] = Camera{1, CameraModel::kPinhole, 8, 6, {10, 10, 4, 3}};
+  for (uint32_t id : {1u, 2u}) {
+    Image im;
+    im.id = id;
+    im.camera_id = 1;
+    im.name = "im" + std::to_string(id) + ".jpg";
+    model.images[id] = im;
+  }
+  WriteSparseModelBinary(dir / "sparse", model);
+  fs::create_directories(dir / "images");
+  WriteJpeg(dir / "images" / "im1.jpg", cv::Mat(6, 8, CV_8UC3, cv::Scalar(255, 255, 255)), 95);
+  const DenseScene scene = LoadDenseScene(dir);
+  ASSERT_EQ(scene.views.size(), 2u);
+  EXPECT_EQ(scene.views[0].grey.type(), CV_32FC1);
+  EXPECT_NEAR(scene.views[0].grey.at<float>(2, 3), 1, 0.01);
+  EXPECT_TRUE(scene.views[1].grey.empty());
+  model.cameras[1].model = CameraModel::kSimpleRadial;
+  model.cameras[1].params = {10, 4, 3, 0.1};
+  WriteSparseModelBinary(dir / "sparse", model);
+  EXPECT_THROW(LoadDenseScene(dir), Error);
+  fs::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace handrig

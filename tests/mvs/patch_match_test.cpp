@@ -1,0 +1,163 @@
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+
+#include "handrig/mvs/mvs.h"
+#include "handrig/mvs/patch_match.h"
+#include "synthetic_scene.h"
+
+namespace handrig {
+namespace {
+
+struct Collected {
+  std::map<std::string, MvsViewResult> photometric, geometric;
+};
+
+MvsViewCallback Collect(Collected* out) {
+  return [out](const MvsViewResult& r) {
+    (r.kind == MapKind::kPhotometric ? out->photometric : out->geometric)[r.name] = r;
+  };
+}
+
+struct DepthScore {
+  double median_rel = 1;
+  double completeness = 0;  // of the GT pixels, fraction with a depth
+  double outliers = 1;      // of the depths, fraction off by more than 2 %
+};
+
+DepthScore Score(const FloatMap& depth, const FloatMap& gt, int border = 8) {
+  std::vector<double> rel;
+  size_t gt_pixels = 0, bad = 0;
+  for (int r = border; r < gt.height - border; ++r)
+    for (int c = border; c < gt.width - border; ++c) {
+      if (gt.at(r, c) <= 0) continue;
+      ++gt_pixels;
+      if (depth.at(r, c) <= 0) continue;
+      rel.push_back(std::abs(depth.at(r, c) - gt.at(r, c)) / gt.at(r, c));
+      bad += rel.back() > 0.02;
+    }
+  DepthScore s;
+  if (rel.empty()) return s;
+  std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
+  s.median_rel = rel[rel.size() / 2];
+  s.completeness = static_cast<double>(rel.size()) / gt_pixels;
+  s.outliers = static_cast<double>(bad) / rel.size();
+  return s;
+}
+
+MvsOptions TestOptions() {
+  MvsOptions o;
+  o.num_iterations = 3;
+  o.num_source_views = 4;
+  o.num_best_views = 2;
+  return o;
+}
+
+TEST(PatchMatch, RecoversASlantedTexturedPlane) {
+  test::Surface plane;
+  plane.normal = Eigen::Vector3d(0.3, -0.2, -1).normalized();
+  const auto s = test::MakeScene(plane, 3, 10);
+  Collected out;
+  const MvsSummary summary = RunMvs(s.scene, TestOptions(), Collect(&out));
+  EXPECT_TRUE(summary.warnings.empty());
+  EXPECT_EQ(summary.fusion_input_type, "geometric");
+  ASSERT_EQ(out.photometric.size(), 3u);
+  ASSERT_EQ(out.geometric.size(), 3u);
+  const std::string ref = s.scene.views[1].name;
+  const DepthScore photo = Score(out.photometric[ref].depth, s.gt_depth[1]);
+  const DepthScore geo = Score(out.geometric[ref].depth, s.gt_depth[1]);
+  EXPECT_LT(photo.median_rel, 0.005);
+  EXPECT_GT(photo.completeness, 0.8);
+  EXPECT_LT(geo.median_rel, 0.005);
+  EXPECT_GT(geo.completeness, 0.7);
+  EXPECT_LT(geo.outliers, 0.01);
+  // Normals: unit, facing the camera, close to the plane's normal in the camera frame.
+  const Eigen::Vector3d n_cam = s.posed[1].cam_from_world.rotation * plane.normal;
+  const FloatMap& nm = out.geometric[ref].normal;
+  std::vector<double> angles;
+  for (int r = 10; r < 110; r += 5)
+    for (int c = 10; c < 150; c += 5) {
+      if (out.geometric[ref].depth.at(r, c) <= 0) continue;
+      const Eigen::Vector3d n(nm.at(r, c, 0), nm.at(r, c, 1), nm.at(r, c, 2));
+      EXPECT_NEAR(n.norm(), 1, 1e-4);
+      angles.push_back(std::acos(std::clamp(n.dot(n_cam), -1.0, 1.0)) * 180 / M_PI);
+    }
+  ASSERT_FALSE(angles.empty());
+  std::nth_element(angles.begin(), angles.begin() + angles.size() / 2, angles.end());
+  EXPECT_LT(angles[angles.size() / 2], 5);
+  EXPECT_EQ(summary.views[1].source_names.size(), 2u);
+  EXPECT_GT(summary.views[1].valid_geometric, 0);
+}
+
+TEST(PatchMatch, RecoversASphereCoarseToFine) {
+  test::Surface sphere;
+  sphere.sphere = true;
+  sphere.centre = Eigen::Vector3d(0, 0, 1);
+  sphere.radius = 0.25;
+  const auto s = test::MakeScene(sphere, 3, 10, 192, 144, 180, 0.8);
+  MvsOptions o = TestOptions();
+  o.num_scales = 2;
+  Collected out;
+  RunMvs(s.scene, o, Collect(&out));
+  const std::string ref = s.scene.views[1].name;
+  const DepthScore photo = Score(out.photometric[ref].depth, s.gt_depth[1]);
+  const DepthScore geo = Score(out.geometric[ref].depth, s.gt_depth[1]);
+  EXPECT_LT(photo.median_rel, 0.005);
+  EXPECT_LT(geo.median_rel, 0.005);
+  EXPECT_GT(geo.completeness, 0.6);
+  EXPECT_LT(geo.outliers, 0.02);
+  // The background (no surface) more than a window away from the sphere gets no depth.
+  auto near_sphere = [&](int r, int c) {
+    for (int dr = -7; dr <= 7; ++dr)
+      for (int dc = -7; dc <= 7; ++dc) {
+        const int rr = std::clamp(r + dr, 0, 143), cc = std::clamp(c + dc, 0, 191);
+        if (s.gt_depth[1].at(rr, cc) > 0) return true;
+      }
+    return false;
+  };
+  int background_depths = 0, background = 0;
+  for (int r = 0; r < 144; ++r)
+    for (int c = 0; c < 192; ++c)
+      if (!near_sphere(r, c)) {
+        ++background;
+        background_depths += out.geometric[ref].depth.at(r, c) > 0;
+      }
+  EXPECT_LT(background_depths, 0.02 * background);
+}
+
+TEST(PatchMatch, ViewWithoutSparsePointsGetsEmptyMapsAndAWarning) {
+  test::Surface plane;
+  auto s = test::MakeScene(plane, 5, 8, 128, 96, 120);
+  // View 0 loses its sparse points.
+  Image& bare = s.scene.sparse.images.at(s.scene.views[0].image_id);
+  for (uint64_t& id : bare.point3d_ids) id = kNoPoint3D;
+  for (auto& [id, p] : s.scene.sparse.points)
+    std::erase_if(p.track, [&](const TrackElement& t) { return t.image_id == bare.id; });
+  // View 4's image is missing. Views 1..3 keep two sources each (filter_min_consistent_views).
+  s.scene.views[4].grey = cv::Mat();
+  Collected out;
+  MvsSummary summary;
+  ASSERT_NO_THROW(summary = RunMvs(s.scene, TestOptions(), Collect(&out)));
+  EXPECT_EQ(summary.warnings.size(), 2u) << ::testing::PrintToString(summary.warnings);
+  const std::string v0 = s.scene.views[0].name;
+  ASSERT_TRUE(out.photometric.count(v0));
+  EXPECT_EQ(out.photometric[v0].num_valid, 0);
+  EXPECT_EQ(out.photometric[v0].depth.width, 128);
+  EXPECT_EQ(out.geometric[v0].num_valid, 0);
+  EXPECT_FALSE(out.photometric.count(s.scene.views[4].name));
+  EXPECT_FALSE(summary.views[4].has_maps);
+  // The other views still work.
+  EXPECT_GT(out.geometric[s.scene.views[2].name].num_valid, 5000);
+}
+
+TEST(PatchMatch, NoUsableViewIsAnError) {
+  test::Surface plane;
+  auto s = test::MakeScene(plane, 2, 8, 96, 72, 90);
+  for (auto& v : s.scene.views) v.grey = cv::Mat();
+  EXPECT_THROW(RunMvs(s.scene, TestOptions(), {}), Error);
+}
+
+}  // namespace
+}  // namespace handrig
