@@ -4,7 +4,7 @@ ingest:
   max_image_size: 1600      # longest side of the ingested images, px
   min_images: 8             # fewer usable photos is an error
 features:
-  max_num_features: 8192    # SIFT features per image
+  max_num_features: 4096    # SIFT features per image; matching time grows with its square
   peak_threshold: 0.004     # lower than COLMAP's 0.0067: skin has little contrast
   first_octave: 0           # -1 upsamples first: more tiny features, 4x the pixels
 matching:

@@ -1,7 +1,5 @@
-# Quick settings for tests and CI: smaller images, fewer features.
+# Quick settings for tests and CI: smaller images.
 ingest:
   max_image_size: 1024
-features:
-  max_num_features: 4096
 undistort:
   max_image_size: 1024

@@ -4,7 +4,7 @@
 # bench/results/latest.md. Stage times are medians over --runs runs (default: 3 for captures of
 # up to 25 views, 1 above; the 100-view run alone takes tens of minutes on 2 cores).
 #   scripts/bench.sh                      all standard captures
-#   scripts/bench.sh --only spread25      one capture
+#   scripts/bench.sh --only spread25,curl50   some captures
 #   scripts/bench.sh --runs 3             force the number of runs
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,7 +27,7 @@ captures=("spread25 25 spread" "spread50 50 spread" "spread100 100 spread" "curl
 results=()
 for c in "${captures[@]}"; do
   read -r name views pose <<<"$c"
-  [ -z "$only" ] || [ "$only" = "$name" ] || continue
+  [ -z "$only" ] || [[ ",$only," == *",$name,"* ]] || continue
   capture=$tmp/captures/$name
   if [ ! -f "$capture/gt/images.txt" ]; then
     rm -rf "$capture"

@@ -14,7 +14,7 @@
 namespace handrig {
 
 struct FeaturesOptions {
-  int max_num_features = 8192;     // SIFT features kept per image
+  int max_num_features = 4096;     // SIFT features per image; matching time grows with its square
   double peak_threshold = 0.004;   // SIFT DoG peak threshold; COLMAP's 0.0067 finds too few on skin
   int first_octave = 0;            // -1 upsamples once: more small features, much slower
   bool domain_size_pooling = false;  // DSP-SIFT: better matches, several times slower on the CPU
