@@ -57,7 +57,8 @@ struct Statement {
 void CreateDatabase(const std::filesystem::path& database, const std::vector<CameraPrior>& cameras,
                     const std::vector<ImageEntry>& images, const std::filesystem::path& log_file) {
   std::filesystem::remove(database);
-  RequireSuccess(RunProcess({"colmap", "database_creator", "--database_path", database.string()},
+  RequireSuccess(RunProcess({"colmap", "database_creator", "--database_path", database.string(),
+                             "--log_to_stderr", "1"},
                             log_file),
                  "colmap database_creator", "check that colmap 3.8 is installed", log_file);
   Db db(database, SQLITE_OPEN_READWRITE);

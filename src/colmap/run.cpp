@@ -16,6 +16,8 @@ void RunColmap(const std::vector<std::string>& args, const std::string& hint,
                const std::filesystem::path& log_file) {
   std::vector<std::string> argv = {"colmap"};
   argv.insert(argv.end(), args.begin(), args.end());
+  // glog would otherwise leave a log file per run in /tmp; the stage log gets it all instead.
+  argv.insert(argv.end(), {"--log_to_stderr", "1"});
   RequireSuccess(RunProcess(argv, log_file), "colmap " + args.front(), hint, log_file);
 }
 
