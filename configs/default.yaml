@@ -9,7 +9,7 @@ features:
   first_octave: 0           # -1 upsamples first: more tiny features, 4x the pixels
 matching:
   method: auto              # exhaustive up to exhaustive_max_images, else sequential
-  exhaustive_max_images: 150
+  exhaustive_max_images: 60  # exhaustive costs N²/2 pairs: 1770 at 60 views
   guided_matching: false    # true doubles the inliers and triples the time
 sfm:
   mapper: incremental       # colmap mapper (handrig's global mapper is a later issue)

@@ -35,7 +35,7 @@ struct EnumNames<MatchingMethod> {
 
 struct MatchingOptions {
   MatchingMethod method = MatchingMethod::kAuto;  // auto: exhaustive up to exhaustive_max_images
-  int exhaustive_max_images = 150;  // above this, auto switches to sequential matching
+  int exhaustive_max_images = 60;   // above this, auto switches to sequential matching
   int sequential_overlap = 20;      // sequential: each image is matched with this many next ones
   bool guided_matching = false;     // re-match guided by the two-view geometry: ~2x inliers, ~3x time
   double max_ratio = 0.8;           // Lowe's ratio test
