@@ -317,6 +317,7 @@ class PatchMatcher {
                    Window* win) const {
     const size_t i = static_cast<size_t>(r) * hyp->width + c;
     BuildWindow(c, r, win);
+    if (win->var < kMinNccVariance) return;  // a flat window cannot rank hypotheses
     const Eigen::Vector3f ray = Ray(c, r);
     float best_cost = hyp->cost[i], best_depth = hyp->depth[i];
     float best_n[3] = {hyp->normal[3 * i], hyp->normal[3 * i + 1], hyp->normal[3 * i + 2]};
@@ -367,8 +368,11 @@ class PatchMatcher {
     const float pert_d = best_depth * (1 + p * (2 * rng.Uniform() - 1));
     const float cur_d = best_depth;
     const float cur_n[3] = {best_n[0], best_n[1], best_n[2]};
-    consider(rand_d, cur_n);
-    consider(cur_d, rand_n);
+    // The random combinations matter while the hypotheses are far off; later sweeps only perturb.
+    if (iteration <= 1) {
+      consider(rand_d, cur_n);
+      consider(cur_d, rand_n);
+    }
     consider(pert_d, cur_n);
     consider(cur_d, pert_n);
     consider(pert_d, pert_n);

@@ -153,34 +153,57 @@ PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double marg
   const Camera& camera = model.cameras.at(image.camera_id);
   const PixelBox whole{0, 0, camera.width, camera.height};
   const Rigid3d pose = CamFromWorld(image);
-  struct Obs {
-    Eigen::Vector2d px;
-    double z;
-  };
-  std::vector<Obs> central;
+  std::vector<Eigen::Vector3d> xs;  // camera frame
+  std::vector<Eigen::Vector2d> pxs;
   for (uint64_t pid : PointsOf(image)) {
     const auto p = model.points.find(pid);
     if (p == model.points.end()) continue;
     Eigen::Vector2d px;
-    double z = 0;
-    if (!ProjectWorldPoint(camera, pose, p->second.xyz, &px, &z)) continue;
-    if (std::abs(px.x() - camera.width / 2.0) > 0.3 * camera.width ||
-        std::abs(px.y() - camera.height / 2.0) > 0.3 * camera.height)
-      continue;
-    central.push_back({px, z});
+    if (!ProjectWorldPoint(camera, pose, p->second.xyz, &px)) continue;
+    xs.push_back(pose * p->second.xyz);
+    pxs.push_back(px);
   }
-  if (central.size() < 10) return whole;
+  if (xs.size() < 30) return whole;
   std::vector<double> z;
-  for (const Obs& o : central) z.push_back(o.z);
+  for (const auto& x : xs) z.push_back(x.z());
   const double z_med = Median(z);
-  double x0 = 1e30, y0 = 1e30, x1 = -1e30, y1 = -1e30;
-  for (const Obs& o : central) {
-    if (o.z > z_med) continue;
-    x0 = std::min(x0, o.px.x());
-    y0 = std::min(y0, o.px.y());
-    x1 = std::max(x1, o.px.x());
-    y1 = std::max(y1, o.px.y());
+  // The support (table) is the dominant plane: RANSAC with a deterministic sampler.
+  const double tol = 0.01 * z_med;
+  uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<size_t>(state >> 33) % xs.size();
+  };
+  Eigen::Vector3d best_n = Eigen::Vector3d::Zero();
+  double best_d = 0;
+  size_t best_inliers = 0;
+  for (int it = 0; it < 300; ++it) {
+    const Eigen::Vector3d a = xs[next()], b = xs[next()], c = xs[next()];
+    Eigen::Vector3d n = (b - a).cross(c - a);
+    if (n.norm() < 1e-12) continue;
+    n.normalize();
+    const double d = -n.dot(a);
+    size_t inliers = 0;
+    for (const auto& x : xs) inliers += std::abs(n.dot(x) + d) < tol;
+    if (inliers > best_inliers) best_inliers = inliers, best_n = n, best_d = d;
   }
+  if (best_inliers < xs.size() / 4) return whole;
+  if (best_d < 0) best_n = -best_n, best_d = -best_d;  // n·x + d > 0 on the camera's side
+  // The hand: off the plane on the camera's side, lower than 0.3 median depths (a backdrop rises
+  // higher), projecting into the central 80 % of the image.
+  std::vector<double> bx, by;
+  for (size_t i = 0; i < xs.size(); ++i) {
+    const double h = best_n.dot(xs[i]) + best_d;
+    if (h < 3 * tol || h > 0.3 * z_med) continue;
+    if (std::abs(pxs[i].x() - camera.width / 2.0) > 0.4 * camera.width ||
+        std::abs(pxs[i].y() - camera.height / 2.0) > 0.4 * camera.height)
+      continue;
+    bx.push_back(pxs[i].x());
+    by.push_back(pxs[i].y());
+  }
+  if (bx.size() < 10) return whole;
+  const double x0 = Percentile(bx, 0.02), x1 = Percentile(bx, 0.98);
+  const double y0 = Percentile(by, 0.02), y1 = Percentile(by, 0.98);
   const double mx = margin * (x1 - x0), my = margin * (y1 - y0);
   PixelBox box{std::max(0, static_cast<int>(std::floor(x0 - mx))),
                std::max(0, static_cast<int>(std::floor(y0 - my))),

@@ -66,11 +66,13 @@ struct PixelBox {
   int area() const { return empty() ? 0 : (x1 - x0) * (y1 - y0); }
 };
 
-// First version of the hand region of interest: among the sparse points the image sees, those
-// projecting into the central 60 % of the image (the capture is framed on the hand) and no
-// farther than the median depth of those (the hand lies in front of the table or backdrop); the
-// box of their projections, widened by `margin` of its size on every side and clipped to the
-// image. Falls back to the whole image when fewer than 10 points qualify.
+// First version of the hand region of interest, from the sparse points the image sees: the
+// dominant plane of those points (RANSAC, tolerance 1 % of their median depth) is taken as the
+// table; the hand points are those on the camera's side of it, between 3 tolerances and 0.3 median
+// depths above it (a backdrop rises higher), projecting into the central 80 % of the image; the
+// box of their projections (percentiles 2..98), widened by `margin` of its size on every side and
+// clipped to the image. Falls back to the whole image with fewer than 30 points, no dominant
+// plane (under a quarter of the points) or fewer than 10 hand points.
 PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double margin);
 
 // A camera with its pose, for map-level operations.
