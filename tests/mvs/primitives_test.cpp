@@ -159,6 +159,51 @@ TEST(ComputeDepthRange, PercentilesWithMargin) {
   EXPECT_FALSE(ComputeDepthRange(model, 1, 0.1).valid());
 }
 
+TEST(ComputeHandRoi, BoxAroundThePointsAboveTheTablePlane) {
+  SparseModel model;
+  const Camera camera{1, CameraModel::kPinhole, 1000, 800, {800, 800, 500, 400}};
+  model.cameras[1] = camera;
+  Image im;
+  im.id = 1;
+  im.camera_id = 1;
+  uint64_t pid = 1;
+  auto add = [&](double u, double v, double depth) {
+    Point3D p;
+    p.id = pid;
+    p.xyz = depth * CameraRayFromImage(camera, {u, v});
+    p.track.push_back({1, static_cast<uint32_t>(im.points2d.size())});
+    im.points2d.push_back({u, v});
+    im.point3d_ids.push_back(pid);
+    model.points[pid++] = p;
+  };
+  // Table: the plane z = 1 + 0.5 y (camera frame) seen everywhere; hand: 60 points 0.1 above it.
+  for (int v = 20; v < 800; v += 40)
+    for (int u = 20; u < 1000; u += 40) {
+      const Eigen::Vector3d ray = CameraRayFromImage(camera, {u + 0.0, v + 0.0});
+      add(u, v, 1 / (1 - 0.5 * ray.y()));
+    }
+  for (int k = 0; k < 60; ++k) {
+    const double u = 400 + (k % 10) * 20, v = 300 + (k / 10) * 30;
+    const Eigen::Vector3d ray = CameraRayFromImage(camera, {u, v});
+    add(u, v, 0.9 / (1 - 0.5 * ray.y()));
+  }
+  model.images[1] = im;
+  const PixelBox box = ComputeHandRoi(model, 1, 0.1);
+  // Hand points span u 400..580, v 300..450; percentiles 2..98 and a 10 % margin around them.
+  EXPECT_LE(box.x0, 400);
+  EXPECT_GE(box.x0, 370);
+  EXPECT_GE(box.x1, 580);
+  EXPECT_LE(box.x1, 610);
+  EXPECT_LE(box.y0, 300);
+  EXPECT_GE(box.y0, 275);
+  EXPECT_GE(box.y1, 450);
+  EXPECT_LE(box.y1, 475);
+  // Without the hand points (only the table), the whole image.
+  for (uint64_t id = pid - 60; id < pid; ++id) model.images[1].point3d_ids[id - 1] = kNoPoint3D;
+  const PixelBox whole = ComputeHandRoi(model, 1, 0.1);
+  EXPECT_EQ(whole.area(), 1000 * 800);
+}
+
 TEST(GeometricFilter, RemovesInjectedOutliersAndKeepsTheSurface) {
   test::Surface plane;
   plane.normal = Eigen::Vector3d(0.2, 0.1, -1).normalized();
