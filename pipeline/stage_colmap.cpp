@@ -178,16 +178,32 @@ StageResult RunUndistortStage(StageContext& ctx) {
   return result;
 }
 
+// True when the mvs stage wrote maps of this kind ("geometric" or "photometric").
+bool HasDepthMaps(const std::filesystem::path& stereo_dir, const std::string& kind) {
+  const auto dir = stereo_dir / "depth_maps";
+  if (!std::filesystem::is_directory(dir)) return false;
+  for (const auto& e : std::filesystem::directory_iterator(dir))
+    if (e.path().filename().string().find("." + kind + ".bin") != std::string::npos) return true;
+  return false;
+}
+
 StageResult RunFusionStage(StageContext& ctx) {
+  FusionOptions options = ctx.config->fusion;
+  if (options.input_type == DepthMapKind::kGeometric &&
+      !HasDepthMaps(ctx.In("dense/stereo"), "geometric")) {
+    spdlog::warn("fusion: no geometric depth maps (mvs.geom_consistency is off): fusing the "
+                 "photometric ones");
+    options.input_type = DepthMapKind::kPhotometric;
+  }
   const auto fused = ctx.Out("dense/fused.ply");
-  FuseDepthMaps(ctx.In("dense"), fused, ctx.config->fusion, ctx.threads, ctx.log_file);
+  FuseDepthMaps(ctx.In("dense"), fused, options, ctx.threads, ctx.log_file);
   const PointCloud cloud = ReadPlyPointCloud(fused);
   if (cloud.size() == 0)
     throw Error("fusion produced no points", "no depth was consistent across enough views",
                 "check the mvs stage's summary; try --set fusion.min_num_pixels=2");
   StageResult result;
   result.summary = {{"points", cloud.size()},
-                    {"input_type", EnumToString(ctx.config->fusion.input_type)}};
+                    {"input_type", EnumToString(options.input_type)}};
   result.line = fmt::format("{} fused points", cloud.size());
   return result;
 }

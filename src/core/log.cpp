@@ -13,7 +13,7 @@ void InitLogging(bool verbose) {
   terminal->set_pattern("%^%l%$: %v");
   auto logger = std::make_shared<spdlog::logger>("handrig", terminal);
   logger->set_level(spdlog::level::debug);
-  logger->flush_on(spdlog::level::info);
+  logger->flush_on(spdlog::level::debug);  // a killed run keeps its log lines
   spdlog::set_default_logger(logger);
 }
 
