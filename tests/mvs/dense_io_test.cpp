@@ -2,10 +2,14 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <fstream>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <sstream>
 
 #include "handrig/io/image.h"
+#include "synthetic_scene.h"
 
 namespace handrig {
 namespace {
@@ -69,6 +73,39 @@ TEST(DenseIo, LoadsAWorkspaceAndSkipsMissingImages) {
   model.cameras[1].params = {10, 4, 3, 0.1};
   WriteSparseModelBinary(dir / "sparse", model);
   EXPECT_THROW(LoadDenseScene(dir), Error);
+  fs::remove_all(dir);
+}
+
+// The real client: stock `colmap stereo_fusion` reads our maps and configs.
+TEST(DenseIo, ColmapStereoFusionAcceptsTheMaps) {
+  if (std::system("colmap -h > /dev/null 2>&1") != 0) GTEST_SKIP() << "colmap not installed";
+  const fs::path dir = fs::temp_directory_path() / "handrig_mvs_fusion_test";
+  fs::remove_all(dir);
+  test::Surface plane;
+  plane.normal = Eigen::Vector3d(0.2, -0.1, -1).normalized();
+  const auto s = test::MakeScene(plane, 3, 10);
+  WriteSparseModelBinary(dir / "sparse", s.scene.sparse);
+  fs::create_directories(dir / "images");
+  for (const DenseView& v : s.scene.views) {
+    cv::Mat grey8, bgr;
+    v.grey.convertTo(grey8, CV_8UC1, 255);
+    cv::cvtColor(grey8, bgr, cv::COLOR_GRAY2BGR);
+    cv::imwrite((dir / "images" / v.name).string(), bgr);
+  }
+  MvsOptions options;
+  options.num_source_views = 2;
+  options.num_best_views = 2;
+  const MvsSummary summary =
+      RunMvs(s.scene, options, [&](const MvsViewResult& r) { WriteViewMaps(dir / "stereo", r); });
+  WriteStereoConfigs(dir / "stereo", summary);
+  const std::string cmd = "colmap stereo_fusion --workspace_path " + dir.string() +
+                          " --input_type geometric --output_path " + (dir / "fused.ply").string() +
+                          " > " + (dir / "fusion.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << Slurp(dir / "fusion.log");
+  const std::string ply = Slurp(dir / "fused.ply");
+  const size_t at = ply.find("element vertex ");
+  ASSERT_NE(at, std::string::npos);
+  EXPECT_GT(std::stoi(ply.substr(at + 15)), 1500);  // 3 x 160 x 120 px, >= 5 px per point
   fs::remove_all(dir);
 }
 

@@ -8,6 +8,7 @@
 
 #include "handrig/geometry/camera.h"
 #include "handrig/mvs/mvs.h"
+#include "handrig/mvs/patch_match.h"
 
 namespace handrig::test {
 

@@ -68,7 +68,10 @@ struct MvsOptions {
   int filter_min_consistent_views = 2;  // pixels with fewer consistent sources are zeroed
   double filter_max_reprojection_error_px = 1;  // geometric: forward-backward error limit
   double filter_max_depth_rel_diff = 0.01;  // geometric: |d_src_map - d_projected| / d limit
-  MvsRoi roi = MvsRoi::kFull;  // hand: box around foreground sparse points (see ComputeHandRoi)
+  // hand: box around the sparse points above the table plane (ComputeHandRoi). First version:
+  // skin has few SIFT points, so on the synthetic captures the box often misses the hand or falls
+  // back to the whole image; use full until the keypoints stage's 2D hand boxes feed the ROI.
+  MvsRoi roi = MvsRoi::kFull;
   double roi_margin = 0.15;    // hand ROI: box widened by this fraction of its size per side
 
   void Describe(Fields& f);
