@@ -38,8 +38,11 @@ for c in "${captures[@]}"; do
     ws=$tmp/ws/$name-run$r
     rm -rf "$ws"
     echo "bench: $name run $r/$n"
+    load_before=$(cut -d' ' -f1 /proc/loadavg)
     "$handrig" run-pipeline "$capture/images" -w "$ws" -c configs/default.yaml >"$tmp/$name-run$r.log" 2>&1 || {
       echo "bench: $name run $r failed (exit $?), see $tmp/$name-run$r.log"; }
+    # The 1-minute load average before and after: other work on the machine skews the times.
+    echo "$load_before $(cut -d' ' -f1 /proc/loadavg)" >"$ws/load.txt"
     "$handrig" eval -w "$ws" --gt "$capture/gt" --json "$ws/eval.json" >/dev/null 2>&1 || true
     results+=("$name:$views:$pose:$ws")
   done

@@ -33,6 +33,16 @@ def load(path):
         return None
 
 
+def read_load(path):
+    """Mean of the load averages recorded before and after a run, or None."""
+    try:
+        with open(path) as f:
+            values = [float(v) for v in f.read().split()]
+        return sum(values) / len(values) if values else None
+    except (OSError, ValueError):
+        return None
+
+
 def lookup(section, dotted):
     value = section
     for part in dotted.split("."):
@@ -49,7 +59,8 @@ def main():
         name, views, pose, ws = entry.split(":", 3)
         c = captures.setdefault(name, {"views": int(views), "pose": pose, "runs": []})
         c["runs"].append({"manifest": load(os.path.join(ws, "manifest.json")),
-                          "eval": load(os.path.join(ws, "eval.json"))})
+                          "eval": load(os.path.join(ws, "eval.json")),
+                          "load": read_load(os.path.join(ws, "load.txt"))})
     rows = []
     for name, c in captures.items():
         times = {}
@@ -61,21 +72,26 @@ def main():
         rss = [max((s.get("peak_rss_mb", 0) for s in r["manifest"]["stages"].values()), default=0)
                for r in c["runs"] if r["manifest"]]
         evaluation = next((r["eval"] for r in c["runs"] if r["eval"]), None)
+        loads = [r["load"] for r in c["runs"] if r["load"] is not None]
         rows.append({"capture": name, "views": c["views"], "pose": c["pose"], "runs": len(c["runs"]),
+                     "load": statistics.mean(loads) if loads else None,
                      "stage_seconds": times, "total_seconds": sum(times.values()),
                      "peak_rss_mb": max(rss, default=0), "eval": evaluation})
     with open(out + ".json", "w") as f:
         json.dump({"cores": int(cores), "captures": rows}, f, indent=2)
 
     done_stages = [s for s in STAGES if any(s in r["stage_seconds"] for r in rows)]
-    header = (["capture", "runs"] + [f"{s} s" for s in done_stages] + ["total s", "peak MB"] +
+    header = (["capture", "runs", "load"] + [f"{s} s" for s in done_stages] + ["total s", "peak MB"] +
               [m[2] for m in METRICS])
     lines = [f"# handrig benchmark ({os.path.basename(out)}, {cores} cores)", "",
              "Synthetic captures at 1600×1200 (`handrig synth`, seed 1), `configs/default.yaml`. "
-             "Times are medians over the runs; '—' is a metric whose stage is not built yet.", "",
+             "Times are medians over the runs; 'load' is the machine's 1-minute load average around the "
+             "runs (above the core count, other work slowed them down); '—' is a metric whose stage "
+             "is not built yet.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
-        cells = [f"{r['capture']} ({r['pose']}, {r['views']})", str(r["runs"])]
+        cells = [f"{r['capture']} ({r['pose']}, {r['views']})", str(r["runs"]),
+                 f"{r['load']:.1f}" if r["load"] is not None else "?"]
         cells += [f"{r['stage_seconds'][s]:.1f}" if s in r["stage_seconds"] else "—" for s in done_stages]
         cells += [f"{r['total_seconds']:.1f}", f"{r['peak_rss_mb']:.0f}"]
         for section, key, _, fmt in METRICS:
