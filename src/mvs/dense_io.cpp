@@ -25,8 +25,7 @@ DenseScene LoadDenseScene(const fs::path& dense_dir) {
     if (camera.model != CameraModel::kPinhole && camera.model != CameraModel::kSimplePinhole)
       throw Error("mvs: camera " + std::to_string(id) + " in " + (dense_dir / "sparse").string() +
                       " is " + CameraModelName(camera.model),
-                  "dense stereo needs undistorted PINHOLE cameras",
-                  "re-run the undistort stage");
+                  "dense stereo needs undistorted PINHOLE cameras", "re-run the undistort stage");
   for (const auto& [id, image] : scene.sparse.images) {
     DenseView view{id, image.name, {}};
     const fs::path path = dense_dir / "images" / image.name;

@@ -46,8 +46,7 @@ void MvsOptions::Check() const {
               max_triangulation_angle_deg <= 180,
           "mvs.max_triangulation_angle_deg", "in (min_triangulation_angle_deg, 180]");
   Require(ncc_sigma_colour > 0, "mvs.ncc_sigma_colour", "> 0");
-  Require(depth_range_margin >= 0 && depth_range_margin < 1, "mvs.depth_range_margin",
-          "in [0, 1)");
+  Require(depth_range_margin >= 0 && depth_range_margin < 1, "mvs.depth_range_margin", "in [0, 1)");
   Require(geom_consistency_weight >= 0, "mvs.geom_consistency_weight", ">= 0");
   Require(geom_consistency_max_error_px > 0, "mvs.geom_consistency_max_error_px", "> 0");
   Require(filter_min_ncc >= -1 && filter_min_ncc < 1, "mvs.filter_min_ncc", "in [-1, 1)");

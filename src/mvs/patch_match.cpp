@@ -1,6 +1,8 @@
 // PatchMatch stereo per reference view: red/black checkerboard propagation with ACMH-style
 // sampling of 8 neighbour regions, random refinement, bilateral NCC over a window, best-K
 // multi-view cost, coarse-to-fine, then a geometric-consistency pass and filters.
+#include "handrig/mvs/patch_match.h"
+
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -13,7 +15,6 @@
 #include "handrig/core/progress.h"
 #include "handrig/core/threads.h"
 #include "handrig/mvs/mvs.h"
-#include "handrig/mvs/patch_match.h"
 
 namespace handrig {
 namespace {
@@ -39,7 +40,10 @@ Camera ScaledPinhole(const Camera& camera, int width, int height) {
   const double sx = static_cast<double>(width) / camera.width;
   const double sy = static_cast<double>(height) / camera.height;
   const Eigen::Vector2d pp = PrincipalPoint(camera);
-  return Camera{camera.id, CameraModel::kPinhole, width, height,
+  return Camera{camera.id,
+                CameraModel::kPinhole,
+                width,
+                height,
                 {FocalLengthX(camera) * sx, FocalLengthY(camera) * sy, pp.x() * sx, pp.y() * sy}};
 }
 
@@ -67,8 +71,8 @@ ViewPyramid MakePyramid(const cv::Mat& grey, const Camera& camera, const Image& 
                         const MvsOptions& options) {
   ViewPyramid p;
   p.cam_from_world = CamFromWorld(image);
-  const double s = std::min(1.0, static_cast<double>(options.max_image_size) /
-                                     std::max(camera.width, camera.height));
+  const double s = std::min(
+      1.0, static_cast<double>(options.max_image_size) / std::max(camera.width, camera.height));
   int w = std::max(2, static_cast<int>(std::lround(camera.width * s)));
   int h = std::max(2, static_cast<int>(std::lround(camera.height * s)));
   for (int l = 0; l < options.num_scales; ++l) {
@@ -104,10 +108,10 @@ inline float Sample(const Level& level, float x, float y) {
 
 struct SourceCtx {
   const Level* level = nullptr;
-  Eigen::Matrix3f a;      // K_s R K_r⁻¹
-  Eigen::Vector3f b;      // K_s t
-  Eigen::Matrix3f r;      // src_from_ref rotation
-  Eigen::Vector3f t;      // src_from_ref translation
+  Eigen::Matrix3f a;                // K_s R K_r⁻¹
+  Eigen::Vector3f b;                // K_s t
+  Eigen::Matrix3f r;                // src_from_ref rotation
+  Eigen::Vector3f t;                // src_from_ref translation
   const FloatMap* depth = nullptr;  // geometric pass: the source's depth map (this level's size)
 };
 
@@ -144,13 +148,12 @@ class PatchMatcher {
         geometric_(geometric) {
     (void)ref_pose;
     for (int dy = -options.window_radius; dy <= options.window_radius; dy += options.window_step)
-      for (int dx = -options.window_radius; dx <= options.window_radius;
-           dx += options.window_step)
+      for (int dx = -options.window_radius; dx <= options.window_radius; dx += options.window_step)
         offsets_.push_back({dx, dy});
     best_k_ = std::min<int>(options.num_best_views, static_cast<int>(sources.size()));
     // ACMH: 4 V-shaped near regions and 4 far line regions, one per direction; every offset has
     // an odd Manhattan distance, so it is a pixel of the other checkerboard colour.
-    const std::vector<std::array<int, 2>> near = {{-1, 0},  {-2, -1}, {-2, 1}, {-3, 0},
+    const std::vector<std::array<int, 2>> near = {{-1, 0},  {-2, -1}, {-2, 1},  {-3, 0},
                                                   {-3, -2}, {-3, 2},  {-4, -1}, {-4, 1}};
     std::vector<std::array<int, 2>> far;
     for (int d = 5; d <= 25; d += 2) far.push_back({-d, 0});
@@ -160,7 +163,9 @@ class PatchMatcher {
     }
   }
 
-  bool InRoi(int c, int r) const { return c >= roi_.x0 && c < roi_.x1 && r >= roi_.y0 && r < roi_.y1; }
+  bool InRoi(int c, int r) const {
+    return c >= roi_.x0 && c < roi_.x1 && r >= roi_.y0 && r < roi_.y1;
+  }
 
   Eigen::Vector3f Ray(int c, int r) const {
     return ref_.k_inv * Eigen::Vector3f(c + 0.5f, r + 0.5f, 1.0f);
@@ -190,8 +195,8 @@ class PatchMatcher {
       const int x = std::clamp(c + offsets_[i][0], 0, ref_.width - 1);
       const int y = std::clamp(r + offsets_[i][1], 0, ref_.height - 1);
       const float g = ref_.grey[static_cast<size_t>(y) * ref_.width + x];
-      const float d2 = static_cast<float>(offsets_[i][0] * offsets_[i][0] +
-                                          offsets_[i][1] * offsets_[i][1]);
+      const float d2 =
+          static_cast<float>(offsets_[i][0] * offsets_[i][0] + offsets_[i][1] * offsets_[i][1]);
       win->w[i] = BilateralWeight(g - g0, d2, sigma_c, sigma_s);
       win->centred[i] = g;
       sw += win->w[i];
@@ -254,8 +259,8 @@ class PatchMatcher {
         }
       }
       if (per_source) per_source[s] = cost;
-      if (geometric_) cost += static_cast<float>(options_.geom_consistency_weight) *
-                              GeometricError(x, u, v, src);
+      if (geometric_)
+        cost += static_cast<float>(options_.geom_consistency_weight) * GeometricError(x, u, v, src);
       costs[s] = cost;
     }
     std::partial_sort(costs, costs + best_k_, costs + ns);
@@ -313,8 +318,7 @@ class PatchMatcher {
     }
   }
 
-  void UpdatePixel(Hypotheses* hyp, int c, int r, int iteration, uint64_t seed,
-                   Window* win) const {
+  void UpdatePixel(Hypotheses* hyp, int c, int r, int iteration, uint64_t seed, Window* win) const {
     const size_t i = static_cast<size_t>(r) * hyp->width + c;
     BuildWindow(c, r, win);
     if (win->var < kMinNccVariance) return;  // a flat window cannot rank hypotheses
@@ -358,7 +362,8 @@ class PatchMatcher {
     float rand_n[3], pert_n[3];
     RandomNormal(rng, ray, rand_n);
     {
-      Eigen::Vector3f v(best_n[0] + p * (2 * rng.Uniform() - 1), best_n[1] + p * (2 * rng.Uniform() - 1),
+      Eigen::Vector3f v(best_n[0] + p * (2 * rng.Uniform() - 1),
+                        best_n[1] + p * (2 * rng.Uniform() - 1),
                         best_n[2] + p * (2 * rng.Uniform() - 1));
       v.normalize();
       if (v.dot(ray) >= 0) v = Eigen::Vector3f(best_n[0], best_n[1], best_n[2]);
@@ -477,14 +482,14 @@ void ToMaps(const Hypotheses& hyp, const PixelBox& roi, FloatMap* depth, FloatMa
 }
 
 int CountValid(const FloatMap& depth) {
-  return static_cast<int>(std::count_if(depth.data.begin(), depth.data.end(),
-                                        [](float d) { return d > 0; }));
+  return static_cast<int>(
+      std::count_if(depth.data.begin(), depth.data.end(), [](float d) { return d > 0; }));
 }
 
 struct ViewState {
   bool usable = false;  // has an image, a depth range and sources
   DepthRange range;
-  PixelBox roi;  // at level 0
+  PixelBox roi;                 // at level 0
   std::vector<size_t> sources;  // indices into scene.views
   FloatMap depth, normal;       // photometric result (level 0)
 };
@@ -519,8 +524,8 @@ MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
     summary.warnings.push_back(text);
   };
   auto emit = [&](MapKind kind, size_t v, const FloatMap& depth, const FloatMap& normal) {
-    MvsViewResult result{kind, scene.views[v].name, summary.views[v].source_names, depth, normal,
-                         CountValid(depth)};
+    MvsViewResult result{kind,   scene.views[v].name, summary.views[v].source_names, depth,
+                         normal, CountValid(depth)};
     if (on_view) on_view(result);
     return result.num_valid;
   };
@@ -544,10 +549,9 @@ MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
     st.range = ComputeDepthRange(scene.sparse, view.image_id, options.depth_range_margin);
     stats.depth_min = st.range.min;
     stats.depth_max = st.range.max;
-    for (const SourceView& s :
-         SelectSourceViews(scene.sparse, view.image_id, options.num_source_views + 4,
-                           options.min_triangulation_angle_deg,
-                           options.max_triangulation_angle_deg)) {
+    for (const SourceView& s : SelectSourceViews(
+             scene.sparse, view.image_id, options.num_source_views + 4,
+             options.min_triangulation_angle_deg, options.max_triangulation_angle_deg)) {
       const size_t si = index_of.count(s.image_id) ? index_of[s.image_id] : nv;
       if (si == nv || scene.views[si].grey.empty()) continue;
       if (static_cast<int>(st.sources.size()) >= options.num_source_views) break;
@@ -561,7 +565,8 @@ MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
       warn(view.name + ": no source view with enough shared points and baseline; empty depth map");
     } else {
       st.usable = true;
-      const Camera& camera = scene.sparse.cameras.at(scene.sparse.images.at(view.image_id).camera_id);
+      const Camera& camera =
+          scene.sparse.cameras.at(scene.sparse.images.at(view.image_id).camera_id);
       PixelBox roi{0, 0, camera.width, camera.height};
       if (options.roi == MvsRoi::kHand)
         roi = ComputeHandRoi(scene.sparse, view.image_id, options.roi_margin);
@@ -579,7 +584,8 @@ MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
           hyp = Upsample(hyp, ref.width, ref.height);
         const std::vector<SourceCtx> ctx = MakeSources(pyramids[v], level, srcs, {});
         PatchMatcher matcher(ref, pyramids[v].cam_from_world, ctx, st.range, box, options, false);
-        const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ (static_cast<uint64_t>(level) << 24);
+        const uint64_t seed =
+            (static_cast<uint64_t>(v) << 32) ^ (static_cast<uint64_t>(level) << 24);
         matcher.Initialise(&hyp, seed);
         for (int it = 0; it < options.num_iterations; ++it)
           matcher.Iterate(&hyp, it + (level < levels - 1 ? 2 : 0), seed + it + 1);
@@ -590,7 +596,8 @@ MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
     }
     stats.valid_photometric = emit(MapKind::kPhotometric, v, st.depth, st.normal);
     if (st.usable && stats.valid_photometric == 0) warn(view.name + ": no valid photometric depth");
-    stats.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - view_start).count();
+    stats.seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - view_start).count();
     spdlog::debug("mvs: {} photometric: {} valid px of {} in the ROI, {} sources, {:.1f} s",
                   view.name, stats.valid_photometric, stats.roi_pixels, st.sources.size(),
                   stats.seconds);

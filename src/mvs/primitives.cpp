@@ -212,9 +212,8 @@ PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double marg
   return box.empty() ? whole : box;
 }
 
-double ForwardBackwardError(const PosedView& ref, const PosedView& src,
-                            const FloatMap& src_depth, int col, int row, double depth,
-                            double* src_rel_depth_diff) {
+double ForwardBackwardError(const PosedView& ref, const PosedView& src, const FloatMap& src_depth,
+                            int col, int row, double depth, double* src_rel_depth_diff) {
   const Eigen::Vector3d ray = CameraRayFromImage(ref.camera, {col + 0.5, row + 0.5});
   const Eigen::Vector3d world = ref.cam_from_world.Inverse() * (depth * ray);
   const Eigen::Vector3d in_src = src.cam_from_world * world;

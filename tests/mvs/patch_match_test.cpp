@@ -1,3 +1,5 @@
+#include "handrig/mvs/patch_match.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -5,7 +7,6 @@
 #include <map>
 
 #include "handrig/mvs/mvs.h"
-#include "handrig/mvs/patch_match.h"
 #include "synthetic_scene.h"
 
 namespace handrig {

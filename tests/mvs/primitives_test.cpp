@@ -70,8 +70,8 @@ TEST(PlaneHomography, MapsPointsOfASlantedPlaneLikeProjection) {
   const double d = -n.dot(x0);
   const Eigen::Matrix3d h =
       PlaneHomography(CalibrationMatrix(cr), CalibrationMatrix(cs), src_from_ref, n, d);
-  for (const Eigen::Vector2d& px : {Eigen::Vector2d(10.5, 20.5), Eigen::Vector2d(321, 239),
-                                   Eigen::Vector2d(600.25, 400.75)}) {
+  for (const Eigen::Vector2d& px :
+       {Eigen::Vector2d(10.5, 20.5), Eigen::Vector2d(321, 239), Eigen::Vector2d(600.25, 400.75)}) {
     const Eigen::Vector3d ray = CameraRayFromImage(cr, px);
     const Eigen::Vector3d x = ray * (d / -n.dot(ray));  // the plane point on this pixel's ray
     const Eigen::Vector2d expected = ImageFromCamera(cs, src_from_ref * x);
@@ -217,9 +217,8 @@ TEST(GeometricFilter, RemovesInjectedOutliersAndKeepsTheSurface) {
     depth.at(r, c) *= (k % 2 ? 1.05f : 0.93f);
     outliers.push_back({r, c});
   }
-  const int zeroed = FilterByGeometricConsistency(s.posed[1], {s.posed[0], s.posed[2]},
-                                                  {&s.gt_depth[0], &s.gt_depth[2]}, {}, &depth,
-                                                  &normal);
+  const int zeroed = FilterByGeometricConsistency(
+      s.posed[1], {s.posed[0], s.posed[2]}, {&s.gt_depth[0], &s.gt_depth[2]}, {}, &depth, &normal);
   for (const auto& [r, c] : outliers) {
     EXPECT_EQ(depth.at(r, c), 0);
     EXPECT_EQ(normal.at(r, c, 2), 0);

@@ -23,7 +23,8 @@ inline float Texture(const Eigen::Vector3d& x, double cell = 0.012) {
     return static_cast<float>(h & 0xffff) / 65535.0f;
   };
   const Eigen::Vector3d p = x / cell;
-  const int64_t i = static_cast<int64_t>(std::floor(p.x())), j = static_cast<int64_t>(std::floor(p.y())),
+  const int64_t i = static_cast<int64_t>(std::floor(p.x())),
+                j = static_cast<int64_t>(std::floor(p.y())),
                 k = static_cast<int64_t>(std::floor(p.z()));
   const double fx = p.x() - i, fy = p.y() - j, fz = p.z() - k;
   float v = 0;
@@ -68,13 +69,14 @@ inline SyntheticScene MakeScene(const Surface& surface, int num_views, double st
                                 double distance = 1.0, int num_points = 300) {
   SyntheticScene out;
   SparseModel& model = out.scene.sparse;
-  const Camera camera{1, CameraModel::kPinhole, width, height,
-                      {focal, focal, width / 2.0, height / 2.0}};
+  const Camera camera{
+      1, CameraModel::kPinhole, width, height, {focal, focal, width / 2.0, height / 2.0}};
   model.cameras[1] = camera;
   const Eigen::Vector3d target(0, 0, 1);
   for (int v = 0; v < num_views; ++v) {
     const double a = (v - (num_views - 1) / 2.0) * step_deg * M_PI / 180;
-    const Eigen::Vector3d eye = target + distance * Eigen::Vector3d(std::sin(a), 0.05 * v, -std::cos(a));
+    const Eigen::Vector3d eye =
+        target + distance * Eigen::Vector3d(std::sin(a), 0.05 * v, -std::cos(a));
     const Rigid3d pose = LookAt(eye, target, Eigen::Vector3d(0, -1, 0));
     Image image;
     image.id = v + 1;
@@ -92,14 +94,16 @@ inline SyntheticScene MakeScene(const Surface& surface, int num_views, double st
         float sum = 0;
         for (int s = 0; s < 4; ++s) {
           const Eigen::Vector2d px(c + 0.25 + 0.5 * (s % 2), r + 0.25 + 0.5 * (s / 2));
-          const Eigen::Vector3d dir = world_from_cam.rotation * CameraRayFromImage(camera, px).normalized();
+          const Eigen::Vector3d dir =
+              world_from_cam.rotation * CameraRayFromImage(camera, px).normalized();
           const auto t = surface.Hit(eye, dir);
           sum += t ? Texture(eye + *t * dir) : 0.0f;
         }
         grey.at<float>(r, c) = sum / 4;
         const Eigen::Vector3d ray = CameraRayFromImage(camera, {c + 0.5, r + 0.5});
         const Eigen::Vector3d dir = world_from_cam.rotation * ray.normalized();
-        if (const auto t = surface.Hit(eye, dir)) depth.at(r, c) = static_cast<float>((pose * (eye + *t * dir)).z());
+        if (const auto t = surface.Hit(eye, dir))
+          depth.at(r, c) = static_cast<float>((pose * (eye + *t * dir)).z());
       }
     out.scene.views.push_back({image.id, image.name, grey});
     out.gt_depth.push_back(depth);
@@ -114,7 +118,8 @@ inline SyntheticScene MakeScene(const Surface& surface, int num_views, double st
   for (int k = 0; k < num_points * 4 && static_cast<int>(model.points.size()) < num_points; ++k) {
     const Eigen::Vector2d px(u(rng) * width, u(rng) * height);
     const Eigen::Vector3d eye = ref_pose.Inverse().translation;
-    const Eigen::Vector3d dir = ref_pose.Inverse().rotation * CameraRayFromImage(camera, px).normalized();
+    const Eigen::Vector3d dir =
+        ref_pose.Inverse().rotation * CameraRayFromImage(camera, px).normalized();
     const auto t = surface.Hit(eye, dir);
     if (!t) continue;
     const Eigen::Vector3d x = eye + *t * dir;

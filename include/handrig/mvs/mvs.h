@@ -31,6 +31,7 @@
 // Memory: all grey images of the scene, plus the photometric depth and normal maps of every view
 // (16 bytes per pixel per view) for the geometric pass. No LRU cache of views yet.
 #include <functional>
+#include <opencv2/core.hpp>
 #include <string>
 #include <vector>
 
@@ -38,7 +39,6 @@
 #include "handrig/geometry/camera.h"
 #include "handrig/io/colmap_model.h"
 #include "handrig/io/depth_map.h"
-#include <opencv2/core.hpp>
 
 namespace handrig {
 
@@ -50,29 +50,29 @@ struct EnumNames<MvsRoi> {
 };
 
 struct MvsOptions {
-  int max_image_size = 1600;     // longest side processed, px (larger images are downscaled)
-  int window_radius = 5;         // NCC window half size, px (window is 2r+1 square)
-  int window_step = 2;           // sample every window_step-th pixel of the window (1 or 2)
-  int num_iterations = 3;        // propagation + refinement sweeps per scale and pass
-  int num_scales = 2;            // coarse-to-fine levels, each half the size of the next
-  int num_source_views = 8;      // source views selected per reference view
-  int num_best_views = 4;        // multi-view cost = mean of the best K source costs
-  double min_triangulation_angle_deg = 2;  // sources whose median angle is smaller are dropped
+  int max_image_size = 1600;  // longest side processed, px (larger images are downscaled)
+  int window_radius = 5;      // NCC window half size, px (window is 2r+1 square)
+  int window_step = 2;        // sample every window_step-th pixel of the window (1 or 2)
+  int num_iterations = 3;     // propagation + refinement sweeps per scale and pass
+  int num_scales = 2;         // coarse-to-fine levels, each half the size of the next
+  int num_source_views = 8;   // source views selected per reference view
+  int num_best_views = 4;     // multi-view cost = mean of the best K source costs
+  double min_triangulation_angle_deg = 2;   // sources whose median angle is smaller are dropped
   double max_triangulation_angle_deg = 60;  // ... and larger
-  double ncc_sigma_colour = 0.2;  // bilateral weight: grey difference scale (grey in [0, 1])
+  double ncc_sigma_colour = 0.2;    // bilateral weight: grey difference scale (grey in [0, 1])
   double depth_range_margin = 0.2;  // depth range = sparse depth percentiles 1..99 widened by this
-  bool geom_consistency = true;   // second pass with forward-backward reprojection error
-  double geom_consistency_weight = 0.3;  // cost per pixel of reprojection error (COLMAP's 0.3)
+  bool geom_consistency = true;     // second pass with forward-backward reprojection error
+  double geom_consistency_weight = 0.3;      // cost per pixel of reprojection error (COLMAP's 0.3)
   double geom_consistency_max_error_px = 3;  // reprojection error is clamped here in the cost
-  double filter_min_ncc = 0.1;    // a source is consistent only when its NCC is at least this
+  double filter_min_ncc = 0.1;          // a source is consistent only when its NCC is at least this
   int filter_min_consistent_views = 2;  // pixels with fewer consistent sources are zeroed
   double filter_max_reprojection_error_px = 1;  // geometric: forward-backward error limit
-  double filter_max_depth_rel_diff = 0.01;  // geometric: |d_src_map - d_projected| / d limit
+  double filter_max_depth_rel_diff = 0.01;      // geometric: |d_src_map - d_projected| / d limit
   // hand: box around the sparse points above the table plane (ComputeHandRoi). First version:
   // skin has few SIFT points, so on the synthetic captures the box often misses the hand or falls
   // back to the whole image; use full until the keypoints stage's 2D hand boxes feed the ROI.
   MvsRoi roi = MvsRoi::kFull;
-  double roi_margin = 0.15;    // hand ROI: box widened by this fraction of its size per side
+  double roi_margin = 0.15;  // hand ROI: box widened by this fraction of its size per side
 
   void Describe(Fields& f);
   void Check() const;
@@ -80,9 +80,9 @@ struct MvsOptions {
 
 // One view of the undistorted workspace.
 struct DenseView {
-  uint32_t image_id = 0;   // id in DenseScene::sparse
-  std::string name;        // image name as in the model (dense/images/<name>)
-  cv::Mat grey;            // CV_32FC1 in [0, 1], the camera's size; empty when the image is missing
+  uint32_t image_id = 0;  // id in DenseScene::sparse
+  std::string name;       // image name as in the model (dense/images/<name>)
+  cv::Mat grey;           // CV_32FC1 in [0, 1], the camera's size; empty when the image is missing
 };
 
 struct DenseScene {
@@ -113,9 +113,9 @@ struct MvsViewStats {
 };
 
 struct MvsSummary {
-  std::vector<MvsViewStats> views;     // in the order of scene.views
-  std::vector<std::string> warnings;   // one line per problem view
-  std::string fusion_input_type;       // "geometric" or "photometric"
+  std::vector<MvsViewStats> views;    // in the order of scene.views
+  std::vector<std::string> warnings;  // one line per problem view
+  std::string fusion_input_type;      // "geometric" or "photometric"
   double seconds = 0;
 };
 

@@ -86,9 +86,8 @@ struct PosedView {
 // back-project, reproject into the reference. Returns a negative value when the point falls outside
 // the source map, behind it, or on an invalid source depth. `src_rel_depth_diff` (optional) gets
 // |d_src_map - d_projected| / d_projected.
-double ForwardBackwardError(const PosedView& ref, const PosedView& src,
-                            const FloatMap& src_depth, int col, int row, double depth,
-                            double* src_rel_depth_diff = nullptr);
+double ForwardBackwardError(const PosedView& ref, const PosedView& src, const FloatMap& src_depth,
+                            int col, int row, double depth, double* src_rel_depth_diff = nullptr);
 
 // Keeps a reference depth (and its normal) only when at least min_consistent_views sources agree:
 // forward-backward error <= max_error_px and relative depth difference <= max_rel_diff. Others
