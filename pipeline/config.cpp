@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "handrig/core/error.h"
+#include "handrig/core/log.h"
 
 namespace handrig {
 
@@ -68,7 +69,13 @@ void SetField(Config* config, const std::string& section, const std::string& key
 
 }  // namespace
 
-void LoadConfigFile(const std::filesystem::path& path, Config* config) {
+bool IsKnownKey(Config* config, const std::string& section, const std::string& key) {
+  for (const Field& f : config->SectionFields(section))
+    if (f.name == key) return true;
+  return false;
+}
+
+void LoadConfigFile(const std::filesystem::path& path, Config* config, UnknownKeys unknown) {
   YAML::Node root;
   try {
     root = YAML::LoadFile(path.string());
@@ -80,6 +87,7 @@ void LoadConfigFile(const std::filesystem::path& path, Config* config) {
   if (!root.IsMap())
     throw InputError("config file " + path.string() + " is not a map of sections",
                      "expected `section:` lines with `key: value` entries below them");
+  std::vector<std::string> ignored;
   for (const auto& section : root) {
     const std::string name = section.first.as<std::string>();
     if (!section.second.IsMap() && !section.second.IsNull())
@@ -88,10 +96,19 @@ void LoadConfigFile(const std::filesystem::path& path, Config* config) {
       if (!entry.second.IsScalar())
         throw InputError(path.string() + ": " + name + "." + entry.first.as<std::string>() +
                          " must be a single value");
-      SetField(config, name, entry.first.as<std::string>(), entry.second.Scalar(), path.string());
+      const std::string key = entry.first.as<std::string>();
+      if (unknown == UnknownKeys::kWarn && !IsKnownKey(config, name, key)) {
+        ignored.push_back(name + "." + key);
+        continue;
+      }
+      SetField(config, name, key, entry.second.Scalar(), path.string());
     }
   }
+  if (!ignored.empty())
+    spdlog::warn("{}: ignoring options this handrig does not know (another version wrote them?): {}",
+                 path.string(), fmt::format("{}", fmt::join(ignored, ", ")));
 }
+
 
 void ApplyAssignment(std::string_view assignment, Config* config) {
   const auto eq = assignment.find('=');

@@ -29,9 +29,12 @@ struct Config {
 // Names of the sections that have options, in pipeline order.
 const std::vector<std::string>& ConfigSections();
 
-// Reads a YAML file of `section: {key: value}` maps into `config`. Unknown sections or keys and
-// malformed values throw InputError naming the file and the key.
-void LoadConfigFile(const std::filesystem::path& path, Config* config);
+// Reads a YAML file of `section: {key: value}` maps into `config`. Malformed values throw
+// InputError naming the file and the key; so do unknown sections or keys, unless `unknown` is
+// kWarn (for WS/config.yaml, which another handrig version may have written).
+enum class UnknownKeys { kReject, kWarn };
+void LoadConfigFile(const std::filesystem::path& path, Config* config,
+                    UnknownKeys unknown = UnknownKeys::kReject);
 // Applies one `section.key=value` assignment.
 void ApplyAssignment(std::string_view assignment, Config* config);
 // The whole config as commented YAML.

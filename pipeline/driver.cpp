@@ -126,7 +126,8 @@ class Session {
 
  private:
   void LoadConfig(const DriverOptions& options) {
-    if (fs::exists(root_ / "config.yaml")) LoadConfigFile(root_ / "config.yaml", &config_);
+    if (fs::exists(root_ / "config.yaml"))
+      LoadConfigFile(root_ / "config.yaml", &config_, UnknownKeys::kWarn);
     if (!options.config_file.empty()) LoadConfigFile(options.config_file, &config_);
     for (const std::string& a : options.assignments) ApplyAssignment(a, &config_);
     config_.Check();

@@ -54,6 +54,17 @@ TEST(Config, FileWithUnknownKeyNamesIt) {
   std::filesystem::remove(path);
 }
 
+TEST(Config, WorkspaceConfigFromAnotherVersionOnlyWarns) {
+  const auto path = std::filesystem::temp_directory_path() / "handrig_config_other_version.yaml";
+  std::ofstream(path) << "future_stage:\n  knob: 3\nfeatures:\n  old_knob: 1\n  max_num_features: 777\n";
+  Config c;
+  EXPECT_THROW(LoadConfigFile(path, &c), InputError);
+  Config lenient;
+  LoadConfigFile(path, &lenient, UnknownKeys::kWarn);
+  EXPECT_EQ(lenient.features.max_num_features, 777);
+  std::filesystem::remove(path);
+}
+
 TEST(Config, ShippedConfigsLoadAndPassCheck) {
   for (const char* name : {"default.yaml", "fast.yaml", "quality.yaml"}) {
     Config c;
