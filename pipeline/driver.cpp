@@ -100,7 +100,7 @@ class Session {
     h.Add(stage.name).Add(std::to_string(stage.version));
     h.Add(CanonicalText(config_.SectionFields(stage.name)));
     for (const std::string& input : stage.inputs) h.Add(input).Add(Fingerprint(*stages_.Find(input)));
-    if (stage.name == "ingest") h.Add(PhotoListing());
+    if (stage.reads_photos) h.Add(PhotoListing());
     return fingerprints_[stage.name] = h.hex();
   }
 
@@ -133,13 +133,12 @@ class Session {
     config_.Check();
   }
 
-  // What ingest depends on: the names, sizes and times of the photos. When the folder is gone,
-  // the ingested copies stand in for it.
+  // What a stage that reads the photos depends on: their names, sizes and times. When the folder
+  // is gone, the listing recorded when they were last read successfully stands in for it.
   std::string PhotoListing() {
     const fs::path& dir = manifest_.photos_dir;
     if (dir.empty() || !fs::is_directory(dir)) {
-      const StageRecord* r = manifest_.Find("ingest");
-      if (r && r->status == StageStatus::kDone) {
+      if (!manifest_.photos_listing.empty()) {
         spdlog::warn("the photos folder {} is gone; using the photos ingested before", dir.string());
         return manifest_.photos_listing;
       }
@@ -220,7 +219,7 @@ int Session::Run(const StageDef& stage) {
     StageResult result = stage.run(ctx);
     MoveOutputs(stage, tmp, root_);
     record.status = StageStatus::kDone;
-    if (stage.name == "ingest") manifest_.photos_listing = PhotoListing();
+    if (stage.reads_photos) manifest_.photos_listing = PhotoListing();
     record.fingerprint = Fingerprint(stage);
     record.outputs = stage.outputs;
     record.summary = std::move(result.summary);

@@ -42,7 +42,7 @@ bool StageTable::DependsOn(const StageDef& stage, const StageDef& other) const {
 
 const StageTable& PipelineStages() {
   static const StageTable stages({
-      {"ingest", 1, {}, {"images", "images.json"}, RunIngestStage},
+      {"ingest", 1, {}, {"images", "images.json"}, RunIngestStage, /*reads_photos=*/true},
       {"features", 1, {"ingest"}, {"colmap/features.db"}, RunFeaturesStage},
       {"matching", 1, {"ingest", "features"}, {"colmap/database.db"}, RunMatchingStage},
       {"sfm", 1, {"ingest", "matching"}, {"sparse"}, RunSfmStage},

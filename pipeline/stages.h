@@ -34,6 +34,7 @@ struct StageDef {
   std::vector<std::string> inputs;   // stages whose outputs it reads
   std::vector<std::string> outputs;  // relative to WS
   std::function<StageResult(StageContext&)> run;  // empty: not implemented yet
+  bool reads_photos = false;  // reads the user's photos folder: its listing is part of the fingerprint
 };
 
 // Stages in run order: every stage comes after the stages it reads.

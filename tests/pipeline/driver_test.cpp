@@ -33,7 +33,8 @@ StageTable ToyStages() {
          for ([[maybe_unused]] const auto& e : fs::directory_iterator(ctx.photos_dir)) ++photos;
          WriteText(ctx.Out("a.txt"), std::to_string(photos));
          return StageResult{{{"photos", photos}}, "ok"};
-       }},
+       },
+       /*reads_photos=*/true},
       {"features", 1, {"ingest"}, {"b/x.txt"},
        [](StageContext& ctx) {
          ++g_runs["features"];
