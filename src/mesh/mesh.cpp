@@ -265,9 +265,15 @@ MeshStats AnalyseMesh(const TriangleMesh& m) {
   const long v = std::count(used.begin(), used.end(), 1);
   const long chi = v - static_cast<long>(edges) + static_cast<long>(s.faces);
   s.genus = s.watertight ? static_cast<int>((2 * s.components - chi) / 2) : 0;
+  // Volume about the centroid: on a mesh with a hole (an open wrist cap) the signed volume about
+  // a far origin has an arbitrary sign, about a point inside it stays that of the orientation.
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (const auto& p : m.vertices) centroid += p.cast<double>();
+  if (!m.vertices.empty()) centroid /= static_cast<double>(m.vertices.size());
   for (const auto& f : m.faces) {
-    const Eigen::Vector3d a = m.vertices[f[0]].cast<double>(), b = m.vertices[f[1]].cast<double>(),
-                          c = m.vertices[f[2]].cast<double>();
+    const Eigen::Vector3d a = m.vertices[f[0]].cast<double>() - centroid,
+                          b = m.vertices[f[1]].cast<double>() - centroid,
+                          c = m.vertices[f[2]].cast<double>() - centroid;
     s.volume += a.dot(b.cross(c)) / 6.0;
     s.area += 0.5 * (b - a).cross(c - a).norm();
   }
