@@ -76,6 +76,7 @@ JointMetrics CompareJoints(const HandJoints& rec, const HandJoints& gt) {
     if (!rec[j]) continue;
     ++metrics.num_reconstructed;
     const double error = (*rec[j] - *gt[j]).norm();
+    metrics.error_m[j] = error;
     sum += error;
     metrics.max_error_m = std::max(metrics.max_error_m, error);
     for (int t = 0; t < 3; ++t) within[t] += error <= thresholds[t] ? 1 : 0;
@@ -91,6 +92,8 @@ JointMetrics CompareJoints(const HandJoints& rec, const HandJoints& gt) {
 }
 
 nlohmann::json ToJson(const JointMetrics& m) {
+  nlohmann::json per_joint = nlohmann::json::array();
+  for (const auto& e : m.error_m) per_joint.push_back(e ? nlohmann::json(*e * 1e3) : nullptr);
   return {{"num_gt", m.num_gt},
           {"num_reconstructed", m.num_reconstructed},
           {"mpjpe_mm", m.mpjpe_m * 1e3},
@@ -99,7 +102,8 @@ nlohmann::json ToJson(const JointMetrics& m) {
           {"pck_10mm", m.pck_10mm},
           {"pck_20mm", m.pck_20mm},
           {"num_bones", m.num_bones},
-          {"bone_length_error_mm", m.bone_length_error_m * 1e3}};
+          {"bone_length_error_mm", m.bone_length_error_m * 1e3},
+          {"per_joint_error_mm", per_joint}};
 }
 
 }  // namespace handrig

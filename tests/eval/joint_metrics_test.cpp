@@ -51,6 +51,9 @@ TEST(CompareJoints, LongerFingertipsAndAMissingJoint) {
   EXPECT_NEAR(m.bone_length_error_m, 4 * 0.012 / 19, 1e-12);
   const nlohmann::json json = ToJson(m);
   EXPECT_NEAR(json["mpjpe_mm"].get<double>(), 2.4, 1e-9);
+  EXPECT_NEAR(json["per_joint_error_mm"][8].get<double>(), 12, 1e-9);
+  EXPECT_NEAR(json["per_joint_error_mm"][7].get<double>(), 0, 1e-9);
+  EXPECT_TRUE(json["per_joint_error_mm"][20].is_null());
 }
 
 TEST(ParseHandJoints, ReadsTheJoints3dFormat) {

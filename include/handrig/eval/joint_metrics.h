@@ -28,13 +28,14 @@ struct JointMetrics {
   double pck_5mm = 0, pck_10mm = 0, pck_20mm = 0;
   int num_bones = 0;               // bones with both ends in both sets (20 when complete)
   double bone_length_error_m = 0;  // mean |length_rec - length_gt| over those bones
+  std::array<std::optional<double>, kNumEvalJoints> error_m;  // per joint; nullopt when missing
 };
 
 // Both in the same frame and units (metres).
 JointMetrics CompareJoints(const HandJoints& rec, const HandJoints& gt);
 
 // Keys: num_gt, num_reconstructed, mpjpe_mm, max_error_mm, pck_5mm, pck_10mm, pck_20mm,
-// num_bones, bone_length_error_mm.
+// num_bones, bone_length_error_mm, per_joint_error_mm (21 numbers, null where missing).
 nlohmann::json ToJson(const JointMetrics& metrics);
 
 }  // namespace handrig
