@@ -1,0 +1,127 @@
+#pragma once
+// The texture stage: a seamless colour atlas for the hand mesh from the undistorted photos.
+//
+// Use (the stage wrapper pipeline/stage_texture.cpp does the file I/O):
+//
+//   TextureOptions options = ...;  options.Check();
+//   TriangleMesh mesh = ReadPlyMesh(WS / "mesh/hand.ply");
+//   std::vector<TextureView> views = ...;  // dense/sparse cameras + poses, dense/images photos,
+//                                          // segment/masks (views held out by holdout_every
+//                                          // left out: IsHeldOutView)
+//   TextureResult r = BuildTexture(mesh, views, options);
+//   cv::imwrite(tmp / "texture/atlas.png", r.atlas);
+//   WriteFileAtomic(tmp / "texture/uv.bin", SerializeCornerUvs(r.corner_uvs));
+//
+// Frames and units: mesh vertices and camera poses share one world frame and unit (the SfM frame
+// of dense/sparse); poses are cam_from_world (geometry/camera.h), pixel centres at +0.5.
+// Images are CV_8UC3 BGR of the camera's size; masks CV_8UC1 of the same size (non-zero = hand)
+// or empty (every pixel may texture the hand).
+//
+// Algorithm (after Waechter, Moehrle, Goesele 2014, "Let there be color!", as in mvs-texturing):
+//  1. Candidate views per face: the face is in front of the camera, all three corners project
+//     inside the image, the view direction is within max_view_angle_deg of the face normal, the
+//     centroid falls in the (dilated) hand mask, and the centroid and the three corners (pulled
+//     10 % toward the centroid) are not occluded (embree shadow rays against the mesh itself).
+//  2. Data term: the gradient magnitude integral over the face's projection (Sobel on grey, plus 1
+//     grey level per pixel so that the projected area decides where the skin has no texture):
+//     large for close, frontal, sharp views. Cost = 1 - quality / best quality of that face.
+//  3. Photo-consistency: with >= 3 candidates, a view whose mean colour over the face is farther
+//     than max(outlier_min_distance, outlier_mad_factor * MAD) from the per-channel median is
+//     dropped (shadows, highlights, an occluder the mesh does not know of).
+//  4. Labelling: Potts smoothness (smoothness per edge whose faces take different views),
+//     minimised by iterated conditional modes from the best-quality labelling.
+//  5. Charts: edge-connected faces with the same view; UVs are the projections into that view;
+//     each chart's image rectangle (plus padding_px of real image around it) is copied into a
+//     square power-of-two atlas (shelf packing). The atlas is the smallest power of two that
+//     holds every chart at the photo's resolution (texels_per_pixel), at most atlas_size; above
+//     that the charts are scaled down uniformly.
+//  6. Seam levelling (global, as mvs-texturing): an additive colour correction per (vertex,
+//     chart), least squares on the colour differences of the charts meeting at each seam vertex
+//     plus level_smoothness times the differences of neighbouring corrections inside a chart;
+//     interpolated over each chart's triangles in the atlas (barycentric), which also blends the
+//     colours locally toward the seams.
+//  7. Faces that no view sees get vertex colours diffused (harmonic interpolation on the mesh
+//     graph) from the levelled colours of the seen vertices, painted into small atlas patches:
+//     never black. Unused atlas texels get the mean hand colour (mip-maps do not darken).
+#include <Eigen/Core>
+#include <cstdint>
+#include <opencv2/core.hpp>
+#include <string>
+#include <vector>
+
+#include "handrig/core/options.h"
+#include "handrig/geometry/camera.h"
+#include "handrig/io/ply.h"
+
+namespace handrig {
+
+struct TextureOptions {
+  int atlas_size = 4096;              // largest atlas side, texels (a power of two)
+  int holdout_every = 0;              // every k-th view (by name) is not used (eval); 0: none
+  double texels_per_pixel = 1.0;      // texel density relative to the chosen photo's pixels
+  double max_view_angle_deg = 75;     // views more oblique to a face are not candidates
+  int mask_dilation_px = 4;           // the hand mask is grown by this before testing centroids
+  double smoothness = 0.5;            // Potts cost per mesh edge between different views
+  int icm_sweeps = 10;                // labelling sweeps (stops earlier when nothing changes)
+  double outlier_min_distance = 0.1;  // colour distance (RGB, 0..1) never called an outlier
+  double outlier_mad_factor = 3;      // outliers: farther than this many MADs from the median
+  int padding_px = 3;                 // real image pixels kept around each chart, px
+  bool level_seams = true;            // global seam levelling (off: for comparisons)
+  double level_smoothness = 0.1;      // weight of the in-chart smoothness of the corrections
+
+  void Describe(Fields& f);
+  void Check() const;  // throws InputError naming the bad option
+};
+
+// One photo that may texture the mesh.
+struct TextureView {
+  std::string name;
+  Camera camera;  // any model of geometry/camera.h (undistorted PINHOLE in the workspace)
+  Rigid3d cam_from_world;
+  cv::Mat image;  // CV_8UC3 BGR, camera.width x camera.height
+  cv::Mat mask;   // CV_8UC1 same size, non-zero = hand; empty = no mask
+};
+
+struct TextureSummary {
+  int num_faces = 0;
+  int num_views = 0;
+  int num_views_used = 0;  // views that texture at least one face
+  int num_charts = 0;
+  int num_unseen_faces = 0;        // coloured by diffusion
+  int num_outlier_rejections = 0;  // (face, view) candidates dropped as photo-inconsistent
+  int num_label_changes = 0;       // faces whose view the smoothness term changed
+  double mean_candidates = 0;      // candidate views per face
+  int atlas_size = 0;              // side, texels
+  double texel_scale = 1;          // texels per photo pixel actually used
+  double atlas_fill = 0;           // fraction of the atlas covered by charts
+  double seam_rms_before = 0;      // RMS colour jump at seam vertices before levelling, 0..255
+  double seam_rms_after = 0;       // ... and after
+  double seconds = 0;
+  std::vector<std::string> warnings;
+};
+
+struct TextureResult {
+  cv::Mat atlas;  // CV_8UC3 BGR, atlas_size x atlas_size
+  // 3 per face in face-corner order; glTF convention: (0, 0) top-left corner of the atlas, v
+  // down, texel (c, r) covers [c, c+1) x [r, r+1) / atlas_size.
+  std::vector<Eigen::Vector2f> corner_uvs;
+  TextureSummary summary;
+};
+
+// Throws InputError when the mesh has no faces or no view is given, Error when no face is seen
+// by any view (the cameras do not look at the mesh: wrong frame?). HR_CHECKs image/mask sizes.
+TextureResult BuildTexture(const TriangleMesh& mesh, const std::vector<TextureView>& views,
+                           const TextureOptions& options);
+
+// True for the views that holdout_every leaves out: indices k-1, 2k-1, ... of the views sorted by
+// name (k = holdout_every; none for k = 0).
+bool IsHeldOutView(int index_in_name_order, int holdout_every);
+
+// texture/uv.bin: little-endian; bytes "HRUV", uint32 version (1), uint64 num_faces, then
+// num_faces * 3 corners * (float32 u, float32 v) in face-corner order (the convention of
+// TextureResult::corner_uvs). HR_CHECKs corner_uvs.size() % 3 == 0.
+std::string SerializeCornerUvs(const std::vector<Eigen::Vector2f>& corner_uvs);
+// Throws Error when the bytes are not such a file (magic, version, size).
+std::vector<Eigen::Vector2f> ParseCornerUvs(const std::string& bytes);
+
+}  // namespace handrig
