@@ -36,19 +36,25 @@ int SetHandBoxes(const std::vector<ImageHands>& detections, DenseScene* scene) {
 
 StageResult RunMvsStage(StageContext& ctx) {
   const MvsOptions& options = ctx.config->mvs;
-  DenseScene scene = LoadDenseScene(ctx.In("dense"));
+  DenseScene scene = LoadDenseScene(ctx.In("dense"), ImageLoading::kOnDemand);
   int hand_boxes = 0;
   if (options.roi == MvsRoi::kHand)
     hand_boxes = SetHandBoxes(ImageHandsFromJson(ReadJson(ctx.In("keypoints/2d.json"))), &scene);
   const auto stereo = ctx.Out("dense/stereo/patch-match.cfg").parent_path();
   const long passes = options.geom_consistency ? 2 : 1;
   Progress progress("mvs", passes * static_cast<long>(scene.views.size()));
-  const MvsSummary summary = RunMvs(scene, options, [&](const MvsViewResult& view) {
+  const auto on_view = [&](const MvsViewResult& view) {
     WriteViewMaps(stereo, view);
     spdlog::debug("mvs: {} {}: {} valid pixels, sources {}", MapKindName(view.kind), view.name,
                   view.num_valid, fmt::format("{}", fmt::join(view.source_names, ",")));
     progress.Tick();
-  });
+  };
+  // The geometric pass reads the photometric maps back from the files just written, so that
+  // memory stays bounded by mvs.max_cached_views views.
+  const auto reload = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
+    return ReadViewMaps(stereo, name, MapKind::kPhotometric, depth, normal);
+  };
+  const MvsSummary summary = RunMvs(scene, options, on_view, reload);
   WriteStereoConfigs(stereo, summary);
 
   long valid = 0, roi_pixels = 0;

@@ -18,7 +18,25 @@ cv::Mat ToGreyFloat(const cv::Mat& bgr) {
   return out;
 }
 
-DenseScene LoadDenseScene(const fs::path& dense_dir) {
+namespace {
+
+// The grey image of `image` at `path`, or an empty Mat (with a warning) when it cannot be read or
+// its size is not its camera's.
+cv::Mat ReadGrey(const fs::path& path, const Camera& camera) {
+  try {
+    cv::Mat grey = ToGreyFloat(ReadImage(path));
+    if (grey.cols == camera.width && grey.rows == camera.height) return grey;
+    spdlog::warn("mvs: {} is {}x{}, its camera {}x{}; skipped", path.string(), grey.cols,
+                 grey.rows, camera.width, camera.height);
+  } catch (const Error& e) {
+    spdlog::warn("mvs: cannot read {}: {}; skipped", path.string(), e.what());
+  }
+  return {};
+}
+
+}  // namespace
+
+DenseScene LoadDenseScene(const fs::path& dense_dir, ImageLoading loading) {
   DenseScene scene;
   scene.sparse = ReadSparseModel(dense_dir / "sparse");
   for (const auto& [id, camera] : scene.sparse.cameras)
@@ -31,16 +49,13 @@ DenseScene LoadDenseScene(const fs::path& dense_dir) {
     view.image_id = id;
     view.name = image.name;
     const fs::path path = dense_dir / "images" / image.name;
-    try {
-      view.grey = ToGreyFloat(ReadImage(path));
-      const Camera& camera = scene.sparse.cameras.at(image.camera_id);
-      if (view.grey.cols != camera.width || view.grey.rows != camera.height) {
-        spdlog::warn("mvs: {} is {}x{}, its camera {}x{}; skipped", path.string(), view.grey.cols,
-                     view.grey.rows, camera.width, camera.height);
-        view.grey = cv::Mat();
-      }
-    } catch (const Error& e) {
-      spdlog::warn("mvs: cannot read {}: {}; skipped", path.string(), e.what());
+    const Camera camera = scene.sparse.cameras.at(image.camera_id);
+    if (loading == ImageLoading::kEager) {
+      view.grey = ReadGrey(path, camera);
+    } else if (!fs::exists(path)) {
+      spdlog::warn("mvs: {} is missing; skipped", path.string());
+    } else {
+      view.load_grey = [path, camera] { return ReadGrey(path, camera); };
     }
     scene.views.push_back(std::move(view));
   }
@@ -53,6 +68,19 @@ void WriteViewMaps(const fs::path& stereo_dir, const MvsViewResult& result) {
   fs::create_directories((stereo_dir / "normal_maps" / file).parent_path());
   WriteColmapMap(stereo_dir / "depth_maps" / file, result.depth);
   WriteColmapMap(stereo_dir / "normal_maps" / file, result.normal);
+}
+
+bool ReadViewMaps(const fs::path& stereo_dir, const std::string& name, MapKind kind,
+                  FloatMap* depth, FloatMap* normal) {
+  const std::string file = name + "." + MapKindName(kind) + ".bin";
+  try {
+    *depth = ReadColmapMap(stereo_dir / "depth_maps" / file);
+    *normal = ReadColmapMap(stereo_dir / "normal_maps" / file);
+  } catch (const Error& e) {
+    spdlog::warn("mvs: cannot read back the maps of {}: {}", name, e.what());
+    return false;
+  }
+  return true;
 }
 
 namespace {

@@ -32,8 +32,20 @@ void MvsOptions::Describe(Fields& f) {
     "geometric filter: relative depth difference limit");
   f("filter_min_triangulation_angle_deg", filter_min_triangulation_angle_deg,
     "photometric and geometric filters: a source counts only from this angle at the point, deg");
+  f("filter_edge_far_radius_px", filter_edge_far_radius_px,
+    "occlusion edges: zero pixels this close to a nearer surface, px (0 = off)");
+  f("filter_edge_near_radius_px", filter_edge_near_radius_px,
+    "occlusion edges: zero pixels this close to a farther surface, px (0 = off)");
+  f("filter_edge_max_rel_jump", filter_edge_max_rel_jump,
+    "occlusion edges: a relative depth step larger than this is an edge");
+  f("filter_min_segment_px", filter_min_segment_px,
+    "speckles: zero connected depth segments smaller than this, px (0 = off)");
+  f("filter_segment_max_rel_diff", filter_segment_max_rel_diff,
+    "speckles: neighbours whose depths differ by less than this fraction are connected");
   f("roi", roi, "full: whole image; hand: box around the foreground sparse points");
   f("roi_margin", roi_margin, "hand ROI margin, fraction of the box size per side");
+  f("max_cached_views", max_cached_views,
+    "views whose images and maps are kept in memory at once (LRU), >= num_source_views + 1");
 }
 
 void MvsOptions::Check() const {
@@ -65,7 +77,15 @@ void MvsOptions::Check() const {
   Require(filter_max_depth_rel_diff > 0, "mvs.filter_max_depth_rel_diff", "> 0");
   Require(filter_min_triangulation_angle_deg >= 0 && filter_min_triangulation_angle_deg < 90,
           "mvs.filter_min_triangulation_angle_deg", "in [0, 90)");
+  Require(filter_edge_far_radius_px >= 0 && filter_edge_far_radius_px <= 20,
+          "mvs.filter_edge_far_radius_px", "in [0, 20]");
+  Require(filter_edge_near_radius_px >= 0 && filter_edge_near_radius_px <= 20,
+          "mvs.filter_edge_near_radius_px", "in [0, 20]");
+  Require(filter_edge_max_rel_jump > 0, "mvs.filter_edge_max_rel_jump", "> 0");
+  Require(filter_min_segment_px >= 0, "mvs.filter_min_segment_px", ">= 0");
+  Require(filter_segment_max_rel_diff > 0, "mvs.filter_segment_max_rel_diff", "> 0");
   Require(roi_margin >= 0 && roi_margin <= 1, "mvs.roi_margin", "in [0, 1]");
+  Require(max_cached_views > num_source_views, "mvs.max_cached_views", "> num_source_views");
 }
 
 std::string MapKindName(MapKind kind) {

@@ -6,7 +6,11 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
+#include <list>
+#include <map>
+#include <memory>
 #include <cmath>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
@@ -68,14 +72,20 @@ Level MakeLevel(const cv::Mat& grey, const Camera& camera, int width, int height
   return level;
 }
 
+// The size of a view's maps: the camera's, scaled down to max_image_size on its longest side.
+cv::Size FinestSize(const Camera& camera, int max_image_size) {
+  const double s =
+      std::min(1.0, static_cast<double>(max_image_size) / std::max(camera.width, camera.height));
+  return {std::max(2, static_cast<int>(std::lround(camera.width * s))),
+          std::max(2, static_cast<int>(std::lround(camera.height * s)))};
+}
+
 ViewPyramid MakePyramid(const cv::Mat& grey, const Camera& camera, const Image& image,
                         const MvsOptions& options) {
   ViewPyramid p;
   p.cam_from_world = CamFromWorld(image);
-  const double s = std::min(
-      1.0, static_cast<double>(options.max_image_size) / std::max(camera.width, camera.height));
-  int w = std::max(2, static_cast<int>(std::lround(camera.width * s)));
-  int h = std::max(2, static_cast<int>(std::lround(camera.height * s)));
+  const cv::Size finest = FinestSize(camera, options.max_image_size);
+  int w = finest.width, h = finest.height;
   for (int l = 0; l < options.num_scales; ++l) {
     if (l > 0 && std::min(w, h) < 64) break;
     p.levels.push_back(MakeLevel(grey, camera, w, h));
@@ -316,25 +326,34 @@ class PatchMatcher {
     });
   }
 
-  void Iterate(Hypotheses* hyp, int iteration, uint64_t seed) const {
+  // One red/black sweep; returns the number of hypotheses whose cost was computed.
+  long Iterate(Hypotheses* hyp, int iteration, uint64_t seed) const {
+    std::atomic<long> evaluated{0};
     for (int colour = 0; colour < 2; ++colour) {
       ParallelFor(roi_.y0, roi_.y1, [&](int r) {
         Window win;
+        long row_evaluated = 0;
         int c0 = roi_.x0 + ((roi_.x0 + r + colour) & 1);
-        for (int c = c0; c < roi_.x1; c += 2) UpdatePixel(hyp, c, r, iteration, seed, &win);
+        for (int c = c0; c < roi_.x1; c += 2)
+          row_evaluated += UpdatePixel(hyp, c, r, iteration, seed, &win);
+        evaluated += row_evaluated;
       });
     }
+    return evaluated;
   }
 
-  void UpdatePixel(Hypotheses* hyp, int c, int r, int iteration, uint64_t seed, Window* win) const {
+  // Returns the number of hypotheses whose cost was computed.
+  int UpdatePixel(Hypotheses* hyp, int c, int r, int iteration, uint64_t seed, Window* win) const {
     const size_t i = static_cast<size_t>(r) * hyp->width + c;
     BuildWindow(c, r, win);
-    if (win->var < kMinNccVariance) return;  // a flat window cannot rank hypotheses
+    if (win->var < kMinNccVariance) return 0;  // a flat window cannot rank hypotheses
     const Eigen::Vector3f ray = Ray(c, r);
     float best_cost = hyp->cost[i], best_depth = hyp->depth[i];
     float best_n[3] = {hyp->normal[3 * i], hyp->normal[3 * i + 1], hyp->normal[3 * i + 2]};
+    int num_tried = 0;
     auto consider = [&](float depth, const float* n) {
       if (!(depth >= range_.min && depth <= range_.max)) return;
+      ++num_tried;
       const float cost = Cost(*win, c, r, depth, n);
       if (cost < best_cost) {
         best_cost = cost;
@@ -392,6 +411,7 @@ class PatchMatcher {
     hyp->cost[i] = best_cost;
     hyp->depth[i] = best_depth;
     std::copy(best_n, best_n + 3, &hyp->normal[3 * i]);
+    return num_tried;
   }
 
   // Zeroes pixels with fewer than filter_min_consistent_views sources whose NCC reaches
@@ -528,189 +548,380 @@ PixelBox ViewRoi(const SparseModel& sparse, const DenseView& view, const MvsOpti
   return ComputeHandRoi(sparse, view.image_id, options.roi_margin);
 }
 
+// The edge and speckle filters of the options (on photometric and geometric maps).
+void FilterEdgesAndSpeckles(const MvsOptions& options, FloatMap* depth, FloatMap* normal) {
+  RemoveOcclusionRims({options.filter_edge_far_radius_px, options.filter_edge_near_radius_px,
+                       options.filter_edge_max_rel_jump},
+                      depth, normal);
+  if (options.filter_min_segment_px > 0)
+    RemoveSmallSegments(options.filter_min_segment_px, options.filter_segment_max_rel_diff, depth,
+                        normal);
+}
+
+double SecondsSince(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count();
+}
+
+// The image pyramids of the views, built on demand; the `capacity` most recently used stay in
+// memory (a pyramid in use stays alive through its shared_ptr after eviction).
+class PyramidCache {
+ public:
+  PyramidCache(const DenseScene& scene, const MvsOptions& options, size_t capacity)
+      : scene_(scene), options_(options), capacity_(capacity), cached_(scene.views.size()),
+        failed_(scene.views.size(), false) {}
+
+  // Whether the view has an image (loaded, or a loader that has not failed yet).
+  bool Available(size_t v) const {
+    const DenseView& view = scene_.views[v];
+    return !failed_[v] && (!view.grey.empty() || view.load_grey);
+  }
+
+  // nullptr when the view has no image (the loader returned none).
+  std::shared_ptr<const ViewPyramid> Get(size_t v) {
+    if (cached_[v]) {
+      lru_.remove(v);
+      lru_.push_front(v);
+      return cached_[v];
+    }
+    if (!Available(v)) return nullptr;
+    const DenseView& view = scene_.views[v];
+    const cv::Mat grey = view.grey.empty() ? view.load_grey() : view.grey;
+    if (grey.empty()) {
+      failed_[v] = true;
+      return nullptr;
+    }
+    const Image& image = scene_.sparse.images.at(view.image_id);
+    const Camera& camera = scene_.sparse.cameras.at(image.camera_id);
+    HR_CHECK(grey.type() == CV_32FC1 && grey.cols == camera.width && grey.rows == camera.height,
+             "grey image of " + view.name + " must be CV_32FC1 of its camera's size");
+    cached_[v] = std::make_shared<const ViewPyramid>(MakePyramid(grey, camera, image, options_));
+    lru_.push_front(v);
+    while (lru_.size() > capacity_) {
+      cached_[lru_.back()].reset();
+      lru_.pop_back();
+    }
+    return cached_[v];
+  }
+
+ private:
+  const DenseScene& scene_;
+  const MvsOptions& options_;
+  size_t capacity_;
+  std::vector<std::shared_ptr<const ViewPyramid>> cached_;
+  std::vector<bool> failed_;
+  std::list<size_t> lru_;  // most recent first
+};
+
+struct ViewMaps {
+  FloatMap depth, normal;
+};
+
+// The photometric maps of the views, for the geometric pass. Without a loader all are kept;
+// with one, the `capacity` most recently used are kept and the others are read back through it.
+class MapStore {
+ public:
+  MapStore(const MvsMapLoader& loader, size_t capacity, size_t num_views)
+      : loader_(loader), capacity_(capacity), cached_(num_views) {}
+
+  void Put(size_t v, ViewMaps maps) {
+    cached_[v] = std::make_shared<const ViewMaps>(std::move(maps));
+    Touch(v);
+  }
+
+  // nullptr when the view has no maps.
+  std::shared_ptr<const ViewMaps> Get(size_t v, const std::string& name) {
+    if (!cached_[v]) {
+      if (!loader_) return nullptr;
+      ViewMaps maps;
+      if (!loader_(name, &maps.depth, &maps.normal)) return nullptr;
+      cached_[v] = std::make_shared<const ViewMaps>(std::move(maps));
+    }
+    Touch(v);
+    return cached_[v];
+  }
+
+ private:
+  void Touch(size_t v) {
+    lru_.remove(v);
+    lru_.push_front(v);
+    while (loader_ && lru_.size() > capacity_) {
+      cached_[lru_.back()].reset();
+      lru_.pop_back();
+    }
+  }
+
+  const MvsMapLoader& loader_;
+  size_t capacity_;
+  std::vector<std::shared_ptr<const ViewMaps>> cached_;
+  std::list<size_t> lru_;
+};
+
 struct ViewState {
   bool usable = false;  // has an image, a depth range and sources
   DepthRange range;
   PixelBox roi;                 // at level 0
   std::vector<size_t> sources;  // indices into scene.views
-  FloatMap depth, normal;       // photometric result (level 0)
+};
+
+// Everything RunMvs shares between its passes.
+class MvsRun {
+ public:
+  MvsRun(const DenseScene& scene, const MvsOptions& options, const MvsViewCallback& on_view,
+         const MvsMapLoader& load_photometric)
+      : scene_(scene),
+        options_(options),
+        on_view_(on_view),
+        cache_(scene, options, options.max_cached_views),
+        maps_(load_photometric, options.max_cached_views, scene.views.size()),
+        states_(scene.views.size()) {
+    for (size_t v = 0; v < scene.views.size(); ++v) index_of_[scene.views[v].image_id] = v;
+    summary_.views.resize(scene.views.size());
+    summary_.fusion_input_type = options.geom_consistency ? "geometric" : "photometric";
+  }
+
+  MvsSummary Run() {
+    const auto start = std::chrono::steady_clock::now();
+    const size_t nv = scene_.views.size();
+    Progress progress("mvs", static_cast<long>(nv * (options_.geom_consistency ? 2 : 1)));
+    for (size_t v = 0; v < nv; ++v) {
+      Photometric(v);
+      progress.Tick();
+    }
+    if (options_.geom_consistency)
+      for (size_t v = 0; v < nv; ++v) {
+        Geometric(v);
+        progress.Tick();
+      }
+    if (std::none_of(states_.begin(), states_.end(), [](const ViewState& s) { return s.usable; }))
+      throw Error("mvs: no view could be processed",
+                  "every view lacks its image, sparse points or a source view with baseline",
+                  "check WS/dense/sparse and WS/dense/images (re-run the undistort stage)");
+    summary_.seconds = SecondsSince(start);
+    return std::move(summary_);
+  }
+
+ private:
+  void Warn(const std::string& text) {
+    spdlog::warn("mvs: {}", text);
+    summary_.warnings.push_back(text);
+  }
+
+  int Emit(MapKind kind, size_t v, const FloatMap& depth, const FloatMap& normal) {
+    MvsViewResult result{kind,   scene_.views[v].name, summary_.views[v].source_names, depth,
+                         normal, CountValid(depth)};
+    if (on_view_) on_view_(result);
+    return result.num_valid;
+  }
+
+  const Camera& CameraOf(size_t v) const {
+    return scene_.sparse.cameras.at(scene_.sparse.images.at(scene_.views[v].image_id).camera_id);
+  }
+
+  // Depth range, ROI and source views of view v (whose pyramid is `ref`).
+  void Plan(size_t v, const ViewPyramid& ref) {
+    const DenseView& view = scene_.views[v];
+    MvsViewStats& stats = summary_.views[v];
+    ViewState& st = states_[v];
+    const Camera& camera = CameraOf(v);
+    const PixelBox view_roi = ViewRoi(scene_.sparse, view, options_);
+    const bool whole = view_roi.x0 == 0 && view_roi.y0 == 0 && view_roi.x1 == camera.width &&
+                       view_roi.y1 == camera.height;
+    st.range = ComputeDepthRange(scene_.sparse, view.image_id, options_.depth_range_margin,
+                                 whole ? PixelBox{} : view_roi);
+    stats.depth_min = st.range.min;
+    stats.depth_max = st.range.max;
+    const Level& l0 = ref.levels[0];
+    st.roi = ScaleBox(view_roi, camera.width, camera.height, l0.width, l0.height);
+    for (const SourceView& s : SelectSourceViews(
+             scene_.sparse, view.image_id, options_.num_source_views + 4,
+             options_.min_triangulation_angle_deg, options_.max_triangulation_angle_deg)) {
+      const auto it = index_of_.find(s.image_id);
+      if (it == index_of_.end() || !cache_.Available(it->second)) continue;
+      if (static_cast<int>(st.sources.size()) >= options_.num_source_views) break;
+      st.sources.push_back(it->second);
+    }
+  }
+
+  // The pyramids of the sources of v that have an image; drops those that have none.
+  std::vector<std::shared_ptr<const ViewPyramid>> SourcePyramids(size_t v) {
+    ViewState& st = states_[v];
+    std::vector<std::shared_ptr<const ViewPyramid>> out;
+    std::vector<size_t> kept;
+    for (size_t si : st.sources)
+      if (auto p = cache_.Get(si)) {
+        out.push_back(std::move(p));
+        kept.push_back(si);
+      }
+    st.sources = kept;
+    return out;
+  }
+
+  static std::vector<const ViewPyramid*> Raw(
+      const std::vector<std::shared_ptr<const ViewPyramid>>& p) {
+    std::vector<const ViewPyramid*> out;
+    for (const auto& x : p) out.push_back(x.get());
+    return out;
+  }
+
+  // Coarse to fine PatchMatch on view v; returns the filtered photometric maps.
+  ViewMaps MatchPhotometric(size_t v, const ViewPyramid& pyramid,
+                            const std::vector<const ViewPyramid*>& srcs) {
+    MvsViewStats& stats = summary_.views[v];
+    const ViewState& st = states_[v];
+    const Level& l0 = pyramid.levels[0];
+    Hypotheses hyp;
+    const int levels = static_cast<int>(pyramid.levels.size());
+    for (int level = levels - 1; level >= 0; --level) {
+      const Level& ref = pyramid.levels[level];
+      const PixelBox box = ScaleBox(st.roi, l0.width, l0.height, ref.width, ref.height);
+      if (level == levels - 1)
+        hyp.Resize(ref.width, ref.height);
+      else
+        hyp = Upsample(hyp, ref.width, ref.height);
+      const std::vector<SourceCtx> ctx = MakeSources(pyramid, level, srcs, {});
+      PatchMatcher matcher(ref, pyramid.cam_from_world, ctx, st.range, box, options_, false);
+      const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ (static_cast<uint64_t>(level) << 24);
+      const auto level_start = std::chrono::steady_clock::now();
+      matcher.Initialise(&hyp, seed);
+      // The coarsest level searches from random hypotheses; finer ones refine the upsampled
+      // result, with small perturbations only.
+      const bool coarsest = level == levels - 1;
+      const int sweeps = coarsest ? options_.num_iterations : options_.num_refine_iterations;
+      for (int it = 0; it < sweeps; ++it)
+        stats.hypotheses_scored += matcher.Iterate(&hyp, it + (coarsest ? 0 : 2), seed + it + 1);
+      (level == 0 ? stats.seconds_fine : stats.seconds_coarse) += SecondsSince(level_start);
+      if (level == 0) {
+        const auto filter_start = std::chrono::steady_clock::now();
+        matcher.PhotometricFilter(&hyp);
+        stats.seconds_photometric_filter += SecondsSince(filter_start);
+      }
+    }
+    stats.roi_pixels = st.roi.area();
+    ViewMaps maps;
+    ToMaps(hyp, st.roi, &maps.depth, &maps.normal);
+    if (!options_.geom_consistency) FilterEdgesAndSpeckles(options_, &maps.depth, &maps.normal);
+    return maps;
+  }
+
+  void Photometric(size_t v) {
+    const auto view_start = std::chrono::steady_clock::now();
+    const DenseView& view = scene_.views[v];
+    MvsViewStats& stats = summary_.views[v];
+    ViewState& st = states_[v];
+    stats.name = view.name;
+    const std::shared_ptr<const ViewPyramid> pyramid = cache_.Get(v);
+    if (!pyramid) {
+      Warn(view.name + ": image missing, no depth map");
+      return;
+    }
+    stats.has_maps = true;
+    Plan(v, *pyramid);
+    const auto sources = SourcePyramids(v);
+    for (size_t si : st.sources) stats.source_names.push_back(scene_.views[si].name);
+    ViewMaps maps;
+    if (!st.range.valid()) {
+      Warn(view.name + ": " + std::to_string(st.range.num_points) +
+           " sparse points, no depth range; empty depth map");
+    } else if (st.sources.empty()) {
+      Warn(view.name + ": no source view with enough shared points and baseline; empty depth map");
+    } else {
+      st.usable = true;
+      maps = MatchPhotometric(v, *pyramid, Raw(sources));
+    }
+    if (!st.usable) {
+      const Level& l0 = pyramid->levels[0];
+      maps = {FloatMap::Filled(l0.width, l0.height, 1, 0),
+              FloatMap::Filled(l0.width, l0.height, 3, 0)};
+    }
+    stats.valid_photometric = Emit(MapKind::kPhotometric, v, maps.depth, maps.normal);
+    if (st.usable && stats.valid_photometric == 0) Warn(view.name + ": no valid photometric depth");
+    maps_.Put(v, std::move(maps));
+    stats.seconds = SecondsSince(view_start);
+    spdlog::debug("mvs: {} photometric: {} valid px of {} in the ROI, {} sources, {:.1f} s",
+                  view.name, stats.valid_photometric, stats.roi_pixels, st.sources.size(),
+                  stats.seconds);
+  }
+
+  void Geometric(size_t v) {
+    const auto view_start = std::chrono::steady_clock::now();
+    MvsViewStats& stats = summary_.views[v];
+    ViewState& st = states_[v];
+    if (!stats.has_maps) return;
+    const std::shared_ptr<const ViewMaps> own = maps_.Get(v, stats.name);
+    const std::shared_ptr<const ViewPyramid> pyramid = st.usable ? cache_.Get(v) : nullptr;
+    const cv::Size size = FinestSize(CameraOf(v), options_.max_image_size);
+    FloatMap depth = FloatMap::Filled(size.width, size.height, 1, 0);
+    FloatMap normal = FloatMap::Filled(size.width, size.height, 3, 0);
+    if (st.usable && (!own || !pyramid)) {
+      Warn(stats.name + ": photometric maps or image unreadable in the geometric pass; empty map");
+    } else if (st.usable) {
+      depth = own->depth, normal = own->normal;
+      const Level& ref = pyramid->levels[0];
+      std::vector<std::shared_ptr<const ViewPyramid>> srcs;
+      std::vector<std::shared_ptr<const ViewMaps>> src_maps;
+      std::vector<const FloatMap*> src_depths;
+      std::vector<PosedView> posed;
+      for (size_t si : st.sources) {
+        auto p = cache_.Get(si);
+        auto m = maps_.Get(si, scene_.views[si].name);
+        if (!p || !m) continue;
+        src_depths.push_back(&m->depth);
+        posed.push_back({p->levels[0].camera, p->cam_from_world});
+        srcs.push_back(std::move(p));
+        src_maps.push_back(std::move(m));
+      }
+      Hypotheses hyp;
+      hyp.Resize(ref.width, ref.height);
+      for (int r = 0; r < ref.height; ++r)
+        for (int c = 0; c < ref.width; ++c) {
+          const size_t i = static_cast<size_t>(r) * ref.width + c;
+          hyp.depth[i] = depth.at(r, c);
+          for (int k = 0; k < 3; ++k) hyp.normal[3 * i + k] = normal.at(r, c, k);
+        }
+      const std::vector<SourceCtx> ctx = MakeSources(*pyramid, 0, Raw(srcs), src_depths);
+      PatchMatcher matcher(ref, pyramid->cam_from_world, ctx, st.range, st.roi, options_, true);
+      const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ 0xfeedull;
+      const auto geom_start = std::chrono::steady_clock::now();
+      if (!ctx.empty()) {
+        matcher.Initialise(&hyp, seed);
+        for (int it = 0; it < options_.num_geom_iterations; ++it)
+          stats.hypotheses_scored += matcher.Iterate(&hyp, it + 2, seed + it + 1);
+      }
+      stats.seconds_geometric += SecondsSince(geom_start);
+      const auto filter_start = std::chrono::steady_clock::now();
+      ToMaps(hyp, st.roi, &depth, &normal);
+      const GeometricFilterOptions filter{
+          options_.filter_min_consistent_views, options_.filter_max_reprojection_error_px,
+          options_.filter_max_depth_rel_diff, options_.filter_min_triangulation_angle_deg};
+      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, posed, src_depths,
+                                   filter, &depth, &normal);
+      FilterEdgesAndSpeckles(options_, &depth, &normal);
+      stats.seconds_geometric_filter += SecondsSince(filter_start);
+    }
+    stats.valid_geometric = Emit(MapKind::kGeometric, v, depth, normal);
+    if (st.usable && stats.valid_geometric == 0) Warn(stats.name + ": no valid geometric depth");
+    const double secs = SecondsSince(view_start);
+    stats.seconds += secs;
+    spdlog::debug("mvs: {} geometric: {} valid px, {:.1f} s", stats.name, stats.valid_geometric,
+                  secs);
+  }
+
+  const DenseScene& scene_;
+  const MvsOptions& options_;
+  const MvsViewCallback& on_view_;
+  PyramidCache cache_;
+  MapStore maps_;
+  std::vector<ViewState> states_;
+  std::map<uint32_t, size_t> index_of_;
+  MvsSummary summary_;
 };
 
 }  // namespace
 
 MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
-                  const MvsViewCallback& on_view) {
+                  const MvsViewCallback& on_view, const MvsMapLoader& load_photometric) {
   options.Check();
-  const auto start = std::chrono::steady_clock::now();
-  MvsSummary summary;
-  summary.fusion_input_type = options.geom_consistency ? "geometric" : "photometric";
-  const size_t nv = scene.views.size();
-  std::vector<ViewPyramid> pyramids(nv);
-  std::map<uint32_t, size_t> index_of;
-  for (size_t v = 0; v < nv; ++v) {
-    const DenseView& view = scene.views[v];
-    index_of[view.image_id] = v;
-    if (view.grey.empty()) continue;
-    const Image& image = scene.sparse.images.at(view.image_id);
-    const Camera& camera = scene.sparse.cameras.at(image.camera_id);
-    HR_CHECK(view.grey.type() == CV_32FC1 && view.grey.cols == camera.width &&
-                 view.grey.rows == camera.height,
-             "grey image of " + view.name + " must be CV_32FC1 of its camera's size");
-    pyramids[v] = MakePyramid(view.grey, camera, image, options);
-  }
-
-  std::vector<ViewState> states(nv);
-  summary.views.resize(nv);
-  auto warn = [&](const std::string& text) {
-    spdlog::warn("mvs: {}", text);
-    summary.warnings.push_back(text);
-  };
-  auto emit = [&](MapKind kind, size_t v, const FloatMap& depth, const FloatMap& normal) {
-    MvsViewResult result{kind,   scene.views[v].name, summary.views[v].source_names, depth,
-                         normal, CountValid(depth)};
-    if (on_view) on_view(result);
-    return result.num_valid;
-  };
-
-  Progress progress("mvs", static_cast<long>(nv * (options.geom_consistency ? 2 : 1)));
-  for (size_t v = 0; v < nv; ++v) {
-    const auto view_start = std::chrono::steady_clock::now();
-    const DenseView& view = scene.views[v];
-    MvsViewStats& stats = summary.views[v];
-    ViewState& st = states[v];
-    stats.name = view.name;
-    if (view.grey.empty()) {
-      warn(view.name + ": image missing, no depth map");
-      progress.Tick();
-      continue;
-    }
-    stats.has_maps = true;
-    const Level& l0 = pyramids[v].levels[0];
-    st.depth = FloatMap::Filled(l0.width, l0.height, 1, 0);
-    st.normal = FloatMap::Filled(l0.width, l0.height, 3, 0);
-    const Camera& view_camera =
-        scene.sparse.cameras.at(scene.sparse.images.at(view.image_id).camera_id);
-    const PixelBox view_roi = ViewRoi(scene.sparse, view, options);
-    const bool whole = view_roi.x0 == 0 && view_roi.y0 == 0 && view_roi.x1 == view_camera.width &&
-                       view_roi.y1 == view_camera.height;
-    st.range = ComputeDepthRange(scene.sparse, view.image_id, options.depth_range_margin,
-                                 whole ? PixelBox{} : view_roi);
-    stats.depth_min = st.range.min;
-    stats.depth_max = st.range.max;
-    for (const SourceView& s : SelectSourceViews(
-             scene.sparse, view.image_id, options.num_source_views + 4,
-             options.min_triangulation_angle_deg, options.max_triangulation_angle_deg)) {
-      const size_t si = index_of.count(s.image_id) ? index_of[s.image_id] : nv;
-      if (si == nv || scene.views[si].grey.empty()) continue;
-      if (static_cast<int>(st.sources.size()) >= options.num_source_views) break;
-      st.sources.push_back(si);
-      stats.source_names.push_back(scene.views[si].name);
-    }
-    if (!st.range.valid()) {
-      warn(view.name + ": " + std::to_string(st.range.num_points) +
-           " sparse points, no depth range; empty depth map");
-    } else if (st.sources.empty()) {
-      warn(view.name + ": no source view with enough shared points and baseline; empty depth map");
-    } else {
-      st.usable = true;
-      const Camera& camera =
-          scene.sparse.cameras.at(scene.sparse.images.at(view.image_id).camera_id);
-      st.roi = ScaleBox(view_roi, camera.width, camera.height, l0.width, l0.height);
-      std::vector<const ViewPyramid*> srcs;
-      for (size_t si : st.sources) srcs.push_back(&pyramids[si]);
-      Hypotheses hyp;
-      const int levels = static_cast<int>(pyramids[v].levels.size());
-      for (int level = levels - 1; level >= 0; --level) {
-        const Level& ref = pyramids[v].levels[level];
-        const PixelBox box = ScaleBox(st.roi, l0.width, l0.height, ref.width, ref.height);
-        if (level == levels - 1)
-          hyp.Resize(ref.width, ref.height);
-        else
-          hyp = Upsample(hyp, ref.width, ref.height);
-        const std::vector<SourceCtx> ctx = MakeSources(pyramids[v], level, srcs, {});
-        PatchMatcher matcher(ref, pyramids[v].cam_from_world, ctx, st.range, box, options, false);
-        const uint64_t seed =
-            (static_cast<uint64_t>(v) << 32) ^ (static_cast<uint64_t>(level) << 24);
-        matcher.Initialise(&hyp, seed);
-        // The coarsest level searches from random hypotheses; finer ones refine the upsampled
-        // result, with small perturbations only.
-        const bool coarsest = level == levels - 1;
-        const int sweeps = coarsest ? options.num_iterations : options.num_refine_iterations;
-        for (int it = 0; it < sweeps; ++it)
-          matcher.Iterate(&hyp, it + (coarsest ? 0 : 2), seed + it + 1);
-        if (level == 0) matcher.PhotometricFilter(&hyp);
-      }
-      stats.roi_pixels = st.roi.area();
-      ToMaps(hyp, st.roi, &st.depth, &st.normal);
-    }
-    stats.valid_photometric = emit(MapKind::kPhotometric, v, st.depth, st.normal);
-    if (st.usable && stats.valid_photometric == 0) warn(view.name + ": no valid photometric depth");
-    stats.seconds =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - view_start).count();
-    spdlog::debug("mvs: {} photometric: {} valid px of {} in the ROI, {} sources, {:.1f} s",
-                  view.name, stats.valid_photometric, stats.roi_pixels, st.sources.size(),
-                  stats.seconds);
-    progress.Tick();
-  }
-
-  if (options.geom_consistency) {
-    std::vector<FloatMap> geometric_depth(nv);
-    for (size_t v = 0; v < nv; ++v) {
-      const auto view_start = std::chrono::steady_clock::now();
-      MvsViewStats& stats = summary.views[v];
-      ViewState& st = states[v];
-      if (!stats.has_maps) {
-        progress.Tick();
-        continue;
-      }
-      FloatMap depth = st.depth, normal = st.normal;
-      if (st.usable) {
-        const Level& ref = pyramids[v].levels[0];
-        std::vector<const ViewPyramid*> srcs;
-        std::vector<const FloatMap*> src_depths;
-        std::vector<PosedView> posed;
-        for (size_t si : st.sources) {
-          srcs.push_back(&pyramids[si]);
-          src_depths.push_back(&states[si].depth);
-          posed.push_back({pyramids[si].levels[0].camera, pyramids[si].cam_from_world});
-        }
-        Hypotheses hyp;
-        hyp.Resize(ref.width, ref.height);
-        for (int r = 0; r < ref.height; ++r)
-          for (int c = 0; c < ref.width; ++c) {
-            const size_t i = static_cast<size_t>(r) * ref.width + c;
-            hyp.depth[i] = st.depth.at(r, c);
-            for (int k = 0; k < 3; ++k) hyp.normal[3 * i + k] = st.normal.at(r, c, k);
-          }
-        const std::vector<SourceCtx> ctx = MakeSources(pyramids[v], 0, srcs, src_depths);
-        PatchMatcher matcher(ref, pyramids[v].cam_from_world, ctx, st.range, st.roi, options, true);
-        const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ 0xfeedull;
-        matcher.Initialise(&hyp, seed);
-        for (int it = 0; it < options.num_geom_iterations; ++it)
-          matcher.Iterate(&hyp, it + 2, seed + it + 1);
-        ToMaps(hyp, st.roi, &depth, &normal);
-        const GeometricFilterOptions filter{
-            options.filter_min_consistent_views, options.filter_max_reprojection_error_px,
-            options.filter_max_depth_rel_diff, options.filter_min_triangulation_angle_deg};
-        FilterByGeometricConsistency({ref.camera, pyramids[v].cam_from_world}, posed, src_depths,
-                                     filter, &depth, &normal);
-      }
-      stats.valid_geometric = emit(MapKind::kGeometric, v, depth, normal);
-      if (st.usable && stats.valid_geometric == 0) warn(stats.name + ": no valid geometric depth");
-      const double secs =
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - view_start).count();
-      stats.seconds += secs;
-      spdlog::debug("mvs: {} geometric: {} valid px, {:.1f} s", stats.name, stats.valid_geometric,
-                    secs);
-      progress.Tick();
-    }
-  }
-  if (std::none_of(states.begin(), states.end(), [](const ViewState& s) { return s.usable; }))
-    throw Error("mvs: no view could be processed",
-                "every view lacks its image, sparse points or a source view with baseline",
-                "check WS/dense/sparse and WS/dense/images (re-run the undistort stage)");
-  summary.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return summary;
+  return MvsRun(scene, options, on_view, load_photometric).Run();
 }
 
 }  // namespace handrig

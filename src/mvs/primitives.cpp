@@ -1,6 +1,8 @@
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
+#include <opencv2/imgproc.hpp>
 #include <unordered_map>
 
 #include "handrig/core/error.h"
@@ -276,6 +278,93 @@ int FilterByGeometricConsistency(const PosedView& ref, const std::vector<PosedVi
   int total = 0;
   for (int z : zeroed) total += z;
   return total;
+}
+
+namespace {
+
+void ZeroPixel(int row, int col, FloatMap* depth, FloatMap* normal) {
+  depth->at(row, col) = 0;
+  if (normal)
+    for (int ch = 0; ch < 3; ++ch) normal->at(row, col, ch) = 0;
+}
+
+// Min (erode) or max (dilate) of the valid depths over a (2 radius + 1)² square; invalid pixels
+// are +inf for the min and 0 for the max.
+cv::Mat SquareExtremum(const FloatMap& depth, int radius, bool nearest) {
+  cv::Mat d(depth.height, depth.width, CV_32FC1);
+  for (int r = 0; r < depth.height; ++r)
+    for (int c = 0; c < depth.width; ++c) {
+      const float v = depth.data[depth.Index(r, c)];
+      d.at<float>(r, c) = v > 0 ? v : (nearest ? std::numeric_limits<float>::infinity() : 0.0f);
+    }
+  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT,
+                                                   cv::Size(2 * radius + 1, 2 * radius + 1));
+  cv::Mat out;
+  if (nearest)
+    cv::erode(d, out, kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,
+              cv::Scalar(std::numeric_limits<float>::infinity()));
+  else
+    cv::dilate(d, out, kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+  return out;
+}
+
+}  // namespace
+
+int RemoveOcclusionRims(const EdgeFilterOptions& options, FloatMap* depth, FloatMap* normal) {
+  HR_CHECK(depth->channels == 1, "depth map must have one channel");
+  HR_CHECK(options.far_radius >= 0 && options.near_radius >= 0 && options.max_rel_jump > 0);
+  if (options.far_radius == 0 && options.near_radius == 0) return 0;
+  const float jump = 1 + static_cast<float>(options.max_rel_jump);
+  cv::Mat nearest, farthest;
+  if (options.far_radius > 0) nearest = SquareExtremum(*depth, options.far_radius, true);
+  if (options.near_radius > 0) farthest = SquareExtremum(*depth, options.near_radius, false);
+  int zeroed = 0;
+  for (int r = 0; r < depth->height; ++r)
+    for (int c = 0; c < depth->width; ++c) {
+      const float d = depth->data[depth->Index(r, c)];
+      if (d <= 0) continue;
+      const bool far_side = !nearest.empty() && nearest.at<float>(r, c) * jump < d;
+      const bool near_side = !farthest.empty() && farthest.at<float>(r, c) > d * jump;
+      if (!far_side && !near_side) continue;
+      ZeroPixel(r, c, depth, normal);
+      ++zeroed;
+    }
+  return zeroed;
+}
+
+int RemoveSmallSegments(int min_pixels, double max_rel_diff, FloatMap* depth, FloatMap* normal) {
+  HR_CHECK(depth->channels == 1, "depth map must have one channel");
+  const int w = depth->width, h = depth->height;
+  std::vector<int> label(static_cast<size_t>(w) * h, -1);
+  std::vector<int> segment, stack;
+  const float rel = static_cast<float>(max_rel_diff);
+  int zeroed = 0;
+  for (int start = 0; start < w * h; ++start) {
+    if (label[start] >= 0 || depth->data[start] <= 0) continue;
+    segment.clear();
+    stack.assign(1, start);
+    label[start] = start;
+    while (!stack.empty()) {
+      const int i = stack.back();
+      stack.pop_back();
+      segment.push_back(i);
+      const int r = i / w, c = i % w;
+      const float d = depth->data[i];
+      const int neighbours[4][2] = {{r - 1, c}, {r + 1, c}, {r, c - 1}, {r, c + 1}};
+      for (const auto& [nr, nc] : neighbours) {
+        if (nr < 0 || nc < 0 || nr >= h || nc >= w) continue;
+        const int j = nr * w + nc;
+        const float dj = depth->data[j];
+        if (label[j] >= 0 || dj <= 0 || std::abs(dj - d) > rel * std::min(d, dj)) continue;
+        label[j] = start;
+        stack.push_back(j);
+      }
+    }
+    if (static_cast<int>(segment.size()) >= min_pixels) continue;
+    for (int i : segment) ZeroPixel(i / w, i % w, depth, normal);
+    zeroed += static_cast<int>(segment.size());
+  }
+  return zeroed;
 }
 
 }  // namespace handrig

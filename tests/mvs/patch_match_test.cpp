@@ -185,6 +185,56 @@ TEST(PatchMatch, ViewRoiFromTheHandBoxLimitsTheProcessedRegion) {
   EXPECT_EQ(full.views[1].roi_pixels, 160 * 120);
 }
 
+// Images loaded on demand and photometric maps read back through the loader, with the smallest
+// cache (the reference and its sources): the same maps as with everything in memory, and every
+// view's maps reloaded for the geometric pass.
+TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
+  test::Surface plane;
+  plane.normal = Eigen::Vector3d(0.2, -0.1, -1).normalized();
+  auto s = test::MakeScene(plane, 6, 10, 128, 96, 120);
+  MvsOptions o = TestOptions();
+  o.num_source_views = 2;
+  o.num_best_views = 1;
+  o.filter_min_consistent_views = 1;
+  o.max_cached_views = 3;
+  Collected eager;
+  RunMvs(s.scene, o, Collect(&eager));
+  int loads = 0;
+  for (DenseView& v : s.scene.views) {
+    v.load_grey = [grey = v.grey, &loads] {
+      ++loads;
+      return grey;
+    };
+    v.grey = cv::Mat();
+  }
+  Collected lazy;
+  int reloads = 0;
+  const MvsMapLoader reload = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
+    ++reloads;
+    const auto it = lazy.photometric.find(name);
+    if (it == lazy.photometric.end()) return false;
+    *depth = it->second.depth, *normal = it->second.normal;
+    return true;
+  };
+  RunMvs(s.scene, o, Collect(&lazy), reload);
+  EXPECT_GT(loads, 6);  // evicted pyramids were rebuilt
+  EXPECT_GE(reloads, 6);
+  ASSERT_EQ(lazy.geometric.size(), 6u);
+  for (const auto& [name, r] : eager.geometric) {
+    const FloatMap& d = lazy.geometric.at(name).depth;
+    int same = 0;
+    for (size_t i = 0; i < d.data.size(); ++i) same += d.data[i] == r.depth.data[i];
+    EXPECT_GT(same, 0.99 * d.data.size()) << name;
+    EXPECT_GT(r.num_valid, 3000) << name;
+  }
+  // A loader that fails: that view gets no maps and a warning, the others still work.
+  s.scene.views[5].load_grey = [] { return cv::Mat(); };
+  Collected partial;
+  const MvsSummary summary = RunMvs(s.scene, o, Collect(&partial), reload);
+  EXPECT_FALSE(summary.views[5].has_maps);
+  EXPECT_GT(partial.geometric.at(s.scene.views[2].name).num_valid, 3000);
+}
+
 TEST(PatchMatch, NoUsableViewIsAnError) {
   test::Surface plane;
   auto s = test::MakeScene(plane, 2, 8, 96, 72, 90);

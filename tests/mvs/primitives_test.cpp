@@ -19,8 +19,11 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   } catch (const InputError& e) {
     EXPECT_NE(std::string(e.what()).find("mvs.window_step"), std::string::npos);
   }
+  options = MvsOptions();
+  options.max_cached_views = options.num_source_views;  // the reference and its sources must fit
+  EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 23u);
+  EXPECT_EQ(FieldsOf(o2).size(), 29u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");
@@ -227,6 +230,49 @@ TEST(GeometricFilter, RemovesInjectedOutliersAndKeepsTheSurface) {
   for (int r = 20; r < 100; ++r)
     for (int c = 30; c < 130; ++c, ++total) kept += depth.at(r, c) > 0;
   EXPECT_GT(kept, 0.9 * (total - 200)) << zeroed << " zeroed";
+}
+
+// A near square (depth 1) on a far background (depth 2, plus a gentle slope that is no edge).
+FloatMap SquareOnBackground() {
+  FloatMap d = FloatMap::Filled(20, 20, 1, 0);
+  for (int r = 0; r < 20; ++r)
+    for (int c = 0; c < 20; ++c) d.at(r, c) = 2 + 0.001f * c;
+  for (int r = 8; r < 12; ++r)
+    for (int c = 8; c < 12; ++c) d.at(r, c) = 1;
+  return d;
+}
+
+TEST(EdgeFilter, FarSideRimGoesNearSideStaysAndViceVersa) {
+  FloatMap d = SquareOnBackground();
+  FloatMap n = FloatMap::Filled(20, 20, 3, 0.5f);
+  // Far side, radius 1: the background ring one pixel around the square (6x6 - 4x4 = 20 px).
+  EXPECT_EQ(RemoveOcclusionRims({1, 0, 0.02}, &d, &n), 20);
+  EXPECT_EQ(d.at(7, 7), 0);
+  EXPECT_EQ(n.at(7, 7, 2), 0);
+  EXPECT_EQ(d.at(6, 7), 2 + 0.001f * 7);  // two pixels away: kept
+  EXPECT_EQ(d.at(9, 9), 1);               // the square itself: kept
+  EXPECT_EQ(n.at(6, 7, 0), 0.5f);
+  // Near side, radius 1, on a fresh map: the square's 12 border pixels (its 2x2 core stays).
+  d = SquareOnBackground();
+  EXPECT_EQ(RemoveOcclusionRims({0, 1, 0.02}, &d, nullptr), 12);
+  EXPECT_EQ(d.at(8, 8), 0);
+  EXPECT_EQ(d.at(9, 9), 1);
+  // Invalid pixels are neither edges nor removed; a jump below the threshold is no edge.
+  d = SquareOnBackground();
+  EXPECT_EQ(RemoveOcclusionRims({1, 1, 1.5}, &d, nullptr), 0);
+  EXPECT_EQ(RemoveOcclusionRims({0, 0, 0.02}, &d, nullptr), 0);
+}
+
+TEST(SpeckleFilter, SmallSegmentsGoLargeOnesStay) {
+  FloatMap d = SquareOnBackground();  // a 16-pixel square in a 384-pixel background
+  d.at(0, 0) = 5;                     // a one-pixel speckle
+  EXPECT_EQ(RemoveSmallSegments(20, 0.01, &d, nullptr), 17);
+  EXPECT_EQ(d.at(9, 9), 0);
+  EXPECT_EQ(d.at(0, 0), 0);
+  EXPECT_GT(d.at(0, 1), 0);
+  // The slope (0.05 % per pixel) stays one segment; 16 pixels pass a limit of 16.
+  d = SquareOnBackground();
+  EXPECT_EQ(RemoveSmallSegments(16, 0.01, &d, nullptr), 0);
 }
 
 }  // namespace

@@ -8,10 +8,14 @@
 namespace handrig {
 
 // Reads dense_dir/sparse (COLMAP model with PINHOLE cameras, as written by image_undistorter) and
-// every registered image dense_dir/images/<name> as grey CV_32FC1 in [0, 1]. A missing or
-// unreadable image is logged as a warning and left empty (RunMvs skips it). Throws Error when the
-// model cannot be read or has a camera that is not PINHOLE / SIMPLE_PINHOLE.
-DenseScene LoadDenseScene(const std::filesystem::path& dense_dir);
+// every registered image dense_dir/images/<name> as grey CV_32FC1 in [0, 1]: all of them now
+// (kEager, DenseView::grey), or on demand (kOnDemand, DenseView::load_grey: RunMvs then keeps at
+// most mvs.max_cached_views in memory). A missing or unreadable image is logged as a warning and
+// left empty (RunMvs skips it). Throws Error when the model cannot be read or has a camera that is
+// not PINHOLE / SIMPLE_PINHOLE.
+enum class ImageLoading { kEager, kOnDemand };
+DenseScene LoadDenseScene(const std::filesystem::path& dense_dir,
+                          ImageLoading loading = ImageLoading::kEager);
 
 // BGR CV_8UC3 -> grey CV_32FC1 in [0, 1].
 cv::Mat ToGreyFloat(const cv::Mat& bgr);
@@ -19,6 +23,11 @@ cv::Mat ToGreyFloat(const cv::Mat& bgr);
 // stereo_dir/depth_maps/<name>.<kind>.bin and stereo_dir/normal_maps/<name>.<kind>.bin (folders
 // created as needed), COLMAP's format (io/depth_map.h).
 void WriteViewMaps(const std::filesystem::path& stereo_dir, const MvsViewResult& result);
+
+// Reads back what WriteViewMaps wrote for the named view; false (with a warning) when either file
+// is missing or unreadable. For RunMvs's map loader.
+bool ReadViewMaps(const std::filesystem::path& stereo_dir, const std::string& name, MapKind kind,
+                  FloatMap* depth, FloatMap* normal);
 
 // stereo_dir/patch-match.cfg (per view: its name, then its source names comma-separated, or
 // "__auto__, 20" when it has none) and stereo_dir/fusion.cfg (the names of the views that have

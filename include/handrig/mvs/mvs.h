@@ -36,8 +36,10 @@
 // Speed: the window sampling runs in an AVX2 + FMA kernel when the CPU has them (runtime check,
 // scalar fallback), parallel over the rows of each checkerboard colour (core/threads.h).
 //
-// Memory: all grey images of the scene, plus the photometric depth and normal maps of every view
-// (16 bytes per pixel per view) for the geometric pass. No LRU cache of views yet.
+// Memory: bounded by options.max_cached_views when the scene's images are loaded on demand
+// (DenseView::load_grey, as LoadDenseScene does) and RunMvs gets a map loader: an LRU cache holds
+// the image pyramids (about 5 bytes per pixel) and the photometric maps (16 bytes per pixel) of
+// that many views. Otherwise all images and all photometric maps stay in memory.
 #include <functional>
 #include <opencv2/core.hpp>
 #include <optional>
@@ -82,6 +84,19 @@ struct MvsOptions {
   double filter_max_depth_rel_diff = 0.01;        // geometric: |d_src_map - d_projected| / d limit
   double filter_min_triangulation_angle_deg = 3;  // a source counts as consistent only when the
                                                   // angle at the point reaches this (COLMAP's 3)
+  // Occlusion edges (patch_match.h, RemoveOcclusionRims), on the final maps (geometric, or
+  // photometric without geom_consistency): pixels within far_radius px of a nearer surface, or
+  // near_radius px of a farther one, are zeroed when the depth step exceeds
+  // filter_edge_max_rel_jump. 0 disables a side. Measured on the 24-view synthetic capture (hand
+  // ROI): far radius 1 cuts the hand pixels off by > 5 mm from 6.1 to 4.2 % for a completeness of
+  // 0.826 -> 0.806; radius 2, or speckle removal, cut more (3.0 %, 2.6 %) but drop it below 0.8.
+  int filter_edge_far_radius_px = 1;
+  int filter_edge_near_radius_px = 0;
+  double filter_edge_max_rel_jump = 0.02;
+  // Speckles (RemoveSmallSegments): connected segments (neighbour depths within
+  // filter_segment_max_rel_diff) of fewer pixels than this are zeroed; 0 disables.
+  int filter_min_segment_px = 0;
+  double filter_segment_max_rel_diff = 0.005;
   // hand: each view's DenseView::roi (the 2D hand box, e.g. from the keypoints stage) widened by
   // roi_margin; a view without one gets the box around the sparse points above the table plane
   // (ComputeHandRoi), which on skin (few SIFT points) often misses the hand or is the whole image.
@@ -89,6 +104,9 @@ struct MvsOptions {
   // fills DenseView::roi from keypoints/2d.json, so hand is the default.
   MvsRoi roi = MvsRoi::kHand;
   double roi_margin = 0.15;  // hand ROI: box widened by this fraction of its size per side
+  // Memory bound: image pyramids (and, with a map loader, photometric maps) of at most this many
+  // views are in memory at once; the others are reloaded when needed (LRU).
+  int max_cached_views = 16;
 
   void Describe(Fields& f);
   void Check() const;
@@ -99,6 +117,10 @@ struct DenseView {
   uint32_t image_id = 0;  // id in DenseScene::sparse
   std::string name;       // image name as in the model (dense/images/<name>)
   cv::Mat grey;           // CV_32FC1 in [0, 1], the camera's size; empty when the image is missing
+                          // or when load_grey is set
+  // Loads the grey image (as `grey`) on demand, for scenes too large to hold in memory; returns
+  // an empty Mat when the image cannot be read. Used only when grey is empty.
+  std::function<cv::Mat()> load_grey = nullptr;
   // The hand's box in this view, undistorted pixels of the camera (the full-size image, before
   // max_image_size), e.g. from the keypoints stage's 2D hand boxes. Used with roi = hand, widened
   // by roi_margin of its size per side and clipped to the image; when absent (or empty after
@@ -131,6 +153,12 @@ struct MvsViewStats {
   int roi_pixels = 0;                     // pixels processed at the finest scale
   int valid_photometric = 0, valid_geometric = 0;
   double seconds = 0;
+  // Where the time went, seconds: initialisation and sweeps at the coarser levels and at the
+  // finest level, the photometric filter, the geometric pass (initialisation and sweeps), its
+  // filters.
+  double seconds_coarse = 0, seconds_fine = 0, seconds_photometric_filter = 0;
+  double seconds_geometric = 0, seconds_geometric_filter = 0;
+  long hypotheses_scored = 0;  // multi-view costs computed in the sweeps (all passes)
 };
 
 struct MvsSummary {
@@ -141,9 +169,15 @@ struct MvsSummary {
 };
 
 using MvsViewCallback = std::function<void(const MvsViewResult&)>;
+// Reads back the photometric maps that on_view received for the named view (e.g. from the
+// files WriteViewMaps wrote); false when they cannot be read.
+using MvsMapLoader =
+    std::function<bool(const std::string& name, FloatMap* depth, FloatMap* normal)>;
 
 // Throws InputError for bad options, Error when the scene has no usable view at all.
+// Without load_photometric every view's photometric maps stay in memory until the geometric pass
+// (16 bytes per pixel per view); with it, at most options.max_cached_views do.
 MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
-                  const MvsViewCallback& on_view);
+                  const MvsViewCallback& on_view, const MvsMapLoader& load_photometric = {});
 
 }  // namespace handrig

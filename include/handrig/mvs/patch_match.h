@@ -110,4 +110,23 @@ int FilterByGeometricConsistency(const PosedView& ref, const std::vector<PosedVi
                                  const GeometricFilterOptions& options, FloatMap* depth,
                                  FloatMap* normal);
 
+// Occlusion-edge filter. Near a depth discontinuity the support window straddles two surfaces
+// and the better-textured one wins the whole window: on skin against a textured table the rim of
+// a finger takes the table's depth (the background bleeds inward), and the table next to a finger
+// may take the finger's (the foreground fattens). A valid pixel of depth d is zeroed (depth and
+// normal, which may be null) when a valid pixel within far_radius px (square) is nearer than
+// d / (1 + max_rel_jump) — it lies on the far side of an occlusion edge — or when a valid pixel
+// within near_radius px is farther than d (1 + max_rel_jump) — the near side. A radius of 0
+// disables that side. Returns the number of pixels zeroed.
+struct EdgeFilterOptions {
+  int far_radius = 0, near_radius = 0;  // px, at the map's resolution
+  double max_rel_jump = 0.02;           // a depth step larger than this fraction is an edge
+};
+int RemoveOcclusionRims(const EdgeFilterOptions& options, FloatMap* depth, FloatMap* normal);
+
+// Speckle filter: zeroes the connected segments of valid pixels (4-neighbours whose depths differ
+// by at most max_rel_diff of the smaller) with fewer than min_pixels pixels. Returns the number of
+// pixels zeroed.
+int RemoveSmallSegments(int min_pixels, double max_rel_diff, FloatMap* depth, FloatMap* normal);
+
 }  // namespace handrig

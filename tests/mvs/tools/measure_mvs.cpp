@@ -127,10 +127,23 @@ int main(int argc, char** argv) {
     std::printf("%s roi %d range %.3f..%.3f photo %d geo %d %.1fs\n", v.name.c_str(), v.roi_pixels,
                 v.depth_min, v.depth_max, v.valid_photometric, v.valid_geometric, v.seconds);
   }
-  if (!summary.views.empty())
+  if (!summary.views.empty()) {
     std::printf("views %zu, total %.1f s, %.2f s/view, mean roi %.0f px\n", summary.views.size(),
                 summary.seconds, total / summary.views.size(),
                 static_cast<double>(roi_px) / summary.views.size());
+    double coarse = 0, fine = 0, pfilter = 0, geo = 0, gfilter = 0;
+    long scored = 0;
+    for (const auto& v : summary.views) {
+      coarse += v.seconds_coarse, fine += v.seconds_fine, pfilter += v.seconds_photometric_filter;
+      geo += v.seconds_geometric, gfilter += v.seconds_geometric_filter;
+      scored += v.hypotheses_scored;
+    }
+    std::printf(
+        "phases (s): coarse %.1f fine %.1f photometric_filter %.1f geometric %.1f "
+        "geometric_filter %.1f; hypotheses scored %.1f per roi px\n",
+        coarse, fine, pfilter, geo, gfilter,
+        roi_px ? static_cast<double>(scored) / roi_px : 0.0);
+  }
   if (scale != 1.0) return 0;
   for (const char* kind : {"photometric", "geometric"}) {
     DepthErrors errors;
@@ -143,8 +156,18 @@ int main(int argc, char** argv) {
                      mp = gt_dir / "masks" / (stem + ".png");
       const fs::path rp = stereo / "depth_maps" / (ri.name + "." + kind + ".bin");
       if (!fs::exists(dp) || !fs::exists(mp) || !fs::exists(rp)) continue;
+      FloatMap rec_depth = ReadColmapMap(rp);
+      if (getenv("MVS_POSTFILTER")) {  // the edge and speckle filters on the maps read
+        RemoveOcclusionRims({options.filter_edge_far_radius_px, options.filter_edge_near_radius_px,
+                             options.filter_edge_max_rel_jump},
+                            &rec_depth, nullptr);
+        if (options.filter_min_segment_px > 0)
+          RemoveSmallSegments(options.filter_min_segment_px, options.filter_segment_max_rel_diff,
+                              &rec_depth, nullptr);
+      }
       if (getenv("MVS_DUMP")) {  // error picture: grey image, hand pixels coloured by |error|
-        const FloatMap rd = ReadColmapMap(rp), gd = ReadColmapMap(dp);
+        const FloatMap& rd = rec_depth;
+        const FloatMap gd = ReadColmapMap(dp);
         const cv::Mat mask = cv::imread(mp.string(), cv::IMREAD_GRAYSCALE);
         cv::Mat out(gd.height, gd.width, CV_8UC3);
         for (int r = 0; r < gd.height; ++r)
@@ -168,19 +191,20 @@ int main(int argc, char** argv) {
         cv::imwrite(std::string(getenv("MVS_DUMP")) + "/" + stem + "." + kind + ".png", out);
       }
       AccumulateDepthErrors(
-          ReadColmapMap(rp), {scene.sparse.cameras.at(ri.camera_id), CamFromWorld(ri)},
+          rec_depth, {scene.sparse.cameras.at(ri.camera_id), CamFromWorld(ri)},
           ReadColmapMap(dp), cv::imread(mp.string(), cv::IMREAD_GRAYSCALE),
           {gt.cameras.at(gi.camera_id), CamFromWorld(gi)}, al.gt_from_rec, &errors);
     }
     const DepthMetrics m = SummariseDepthErrors(errors);
-    size_t over5 = 0;
-    for (double e : errors.errors_m) over5 += std::abs(e) > 0.005;
+    size_t over5 = 0, over5_far = 0;
+    for (double e : errors.errors_m) over5 += std::abs(e) > 0.005, over5_far += e > 0.005;
     std::printf(
         "%s: images %d hand_px %zu completeness %.3f within1mm %.3f within2mm %.3f median %.3f "
-        "mm mean %.3f mm p95 %.2f mm >5mm %.4f of valid %.4f of hand\n",
+        "mm mean %.3f mm p95 %.2f mm >5mm %.4f of valid %.4f of hand (%.0f %% too far)\n",
         kind, m.num_images, m.hand_pixels, m.completeness, m.within_1mm, m.within_2mm,
         m.abs_error_m.median * 1e3, m.abs_error_m.mean * 1e3, m.abs_error_m.p95 * 1e3,
         errors.errors_m.empty() ? 0.0 : static_cast<double>(over5) / errors.errors_m.size(),
-        m.hand_pixels ? static_cast<double>(over5) / m.hand_pixels : 0.0);
+        m.hand_pixels ? static_cast<double>(over5) / m.hand_pixels : 0.0,
+        over5 ? 100.0 * over5_far / over5 : 0.0);
   }
 }
