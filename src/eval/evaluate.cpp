@@ -5,16 +5,21 @@
 
 #include <initializer_list>
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <optional>
+#include <set>
 
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/eval/alignment.h"
 #include "handrig/eval/depth_metrics.h"
 #include "handrig/eval/joint_metrics.h"
+#include "handrig/eval/mask_metrics.h"
 #include "handrig/eval/sfm_metrics.h"
 #include "handrig/eval/surface_metrics.h"
+#include "handrig/eval/texture_metrics.h"
 #include "handrig/io/depth_map.h"
+#include "handrig/io/image.h"
 #include "handrig/io/ply.h"
 
 namespace handrig {
@@ -173,6 +178,75 @@ Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_
   return json;
 }
 
+// A GT camera for a photo of another size (ingest may downscale): focal and principal point
+// scaled; distortion coefficients are unitless and stay.
+Camera ScaledToImage(Camera camera, const cv::Size& size) {
+  if (camera.width == size.width && camera.height == size.height) return camera;
+  const double sx = double(size.width) / camera.width, sy = double(size.height) / camera.height;
+  const int num_focal = camera.model == CameraModel::kPinhole || camera.model == CameraModel::kOpenCV ? 2 : 1;
+  if (num_focal == 2) {
+    camera.params[0] *= sx;
+    camera.params[1] *= sy;
+  } else {
+    camera.params[0] *= 0.5 * (sx + sy);
+  }
+  camera.params[num_focal] *= sx;
+  camera.params[num_focal + 1] *= sy;
+  camera.width = size.width;
+  camera.height = size.height;
+  return camera;
+}
+
+// The textured mesh (moved into the GT frame) re-rendered from every GT camera and compared with
+// the ingested photo (WS/images, display orientation as the GT) on the hand pixels: the GT mask
+// when the GT has masks/<stem>.png, else the pixels that hit the GT hand mesh.
+Json EvaluateTexture(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
+  const TriangleMesh mesh = ReadPlyMesh(workspace / "mesh" / "hand.ply");
+  TexturedMesh textured{Transformed(gt_from_rec, mesh.vertices), mesh.faces,
+                        ReadCornerUvsFile(workspace / "texture" / "uv.bin"),
+                        cv::imread((workspace / "texture" / "atlas.png").string(), cv::IMREAD_COLOR)};
+  if (textured.atlas.empty()) throw Error("cannot read " + (workspace / "texture" / "atlas.png").string());
+  if (textured.corner_uvs.size() != 3 * textured.faces.size())
+    return Missing("texture/uv.bin does not match mesh/hand.ply (re-run the texture stage)");
+  std::set<std::string> held_out;
+  const fs::path info = workspace / "texture" / "texture.json";
+  if (fs::exists(info))
+    for (const auto& name : ReadJson(info).value("held_out_images", Json::array()))
+      held_out.insert(ImageStem(name.get<std::string>()));
+  const RayCaster rec_caster(textured.vertices, textured.faces);
+  const RayCaster gt_caster(gt.hand_mesh.vertices, gt.hand_mesh.faces);
+  std::vector<ViewTextureScore> scores;
+  int gt_masks = 0;
+  for (const auto& [id, gt_image] : gt.model.images) {
+    const fs::path photo_path = workspace / "images" / gt_image.name;
+    if (!fs::exists(photo_path)) continue;
+    const cv::Mat photo = ReadImage(photo_path);
+    const Camera camera = ScaledToImage(gt.model.cameras.at(gt_image.camera_id), photo.size());
+    const Rigid3d pose = PoseOf(gt_image);
+    const std::string stem = ImageStem(gt_image.name);
+    cv::Mat hand;
+    const fs::path mask_path = gt.dir / "masks" / (stem + ".png");
+    if (fs::exists(mask_path)) {
+      hand = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
+      if (hand.empty()) throw Error("cannot read the GT mask " + mask_path.string());
+      if (hand.size() != photo.size()) cv::resize(hand, hand, photo.size(), 0, 0, cv::INTER_NEAREST);
+      ++gt_masks;
+    } else {
+      hand = RenderCoverage(gt_caster, camera, pose);
+    }
+    cv::Mat covered;
+    const cv::Mat rendered = RenderTexturedMesh(textured, rec_caster, camera, pose, hand, &covered);
+    ViewTextureScore score = ScoreView(photo, rendered, covered, hand);
+    score.name = gt_image.name;
+    score.held_out = held_out.count(stem) > 0;
+    scores.push_back(score);
+  }
+  if (scores.empty()) return Missing("no photo in WS/images matches a GT image");
+  Json json = TextureScoresToJson(scores);
+  json["hand_pixels_from"] = gt_masks == static_cast<int>(scores.size()) ? "gt masks" : "gt mesh";
+  return json;
+}
+
 Json StagesToJson(const Json& stages) {
   Json json = Json::object();
   for (const auto& [name, record] : stages.items()) {
@@ -234,10 +308,10 @@ Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir) {
   report["skeleton"] = Section("skeleton", needs({"skeleton"}), [&] {
     return EvaluateJoints(workspace / "rig" / "skeleton.json", gt, gt_from_rec);
   });
-  const std::string texture_not_done = NotDone(stages, {"texture"});
-  report["texture"] =
-      Missing(texture_not_done.empty() ? "re-rendering the textured mesh is not implemented yet"
-                                       : texture_not_done);
+  report["masks"] = Section("masks", needs({"segment"}),
+                            [&] { return EvaluateMasks(workspace, gt.dir, gt.model, gt_from_rec); });
+  report["texture"] = Section("texture", needs({"mesh", "texture"}),
+                              [&] { return EvaluateTexture(workspace, gt, gt_from_rec); });
   return report;
 }
 
@@ -268,7 +342,7 @@ std::string FormatEvalReport(const Json& report) {
   std::string out = fmt::format("handrig eval: {} against {}\n", report.value("workspace", ""),
                                 report.value("ground_truth", ""));
   for (const char* section :
-       {"alignment", "sfm", "depth", "fused", "mesh", "joints", "skeleton", "texture"}) {
+       {"alignment", "sfm", "depth", "fused", "mesh", "masks", "joints", "skeleton", "texture"}) {
     out += fmt::format("\n{}\n", section);
     if (!report.contains(section)) {
       out += "  (not in the report)\n";

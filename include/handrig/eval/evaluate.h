@@ -22,7 +22,9 @@
 //   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology)
 //   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source"
 //   skeleton    (skeleton): the same for rig/skeleton.json's joints
-//   texture:    missing until the textured mesh can be re-rendered (eval/image_metrics.h is ready)
+//   masks       (segment): see EvaluateMasks in eval/mask_metrics.h (IoU with the GT hand masks)
+//   texture     (mesh, texture): see TextureScoresToJson in eval/texture_metrics.h, plus
+//               hand_pixels_from ("gt masks" or "gt mesh")
 //   stages:     {<stage>: {status, duration_s, peak_rss_mb}} for every stage in the manifest
 #include <filesystem>
 #include <nlohmann/json.hpp>
