@@ -183,7 +183,8 @@ Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_
 Camera ScaledToImage(Camera camera, const cv::Size& size) {
   if (camera.width == size.width && camera.height == size.height) return camera;
   const double sx = double(size.width) / camera.width, sy = double(size.height) / camera.height;
-  const int num_focal = camera.model == CameraModel::kPinhole || camera.model == CameraModel::kOpenCV ? 2 : 1;
+  const int num_focal =
+      camera.model == CameraModel::kPinhole || camera.model == CameraModel::kOpenCV ? 2 : 1;
   if (num_focal == 2) {
     camera.params[0] *= sx;
     camera.params[1] *= sy;
@@ -202,10 +203,12 @@ Camera ScaledToImage(Camera camera, const cv::Size& size) {
 // when the GT has masks/<stem>.png, else the pixels that hit the GT hand mesh.
 Json EvaluateTexture(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
   const TriangleMesh mesh = ReadPlyMesh(workspace / "mesh" / "hand.ply");
-  TexturedMesh textured{Transformed(gt_from_rec, mesh.vertices), mesh.faces,
-                        ReadCornerUvsFile(workspace / "texture" / "uv.bin"),
-                        cv::imread((workspace / "texture" / "atlas.png").string(), cv::IMREAD_COLOR)};
-  if (textured.atlas.empty()) throw Error("cannot read " + (workspace / "texture" / "atlas.png").string());
+  TexturedMesh textured{
+      Transformed(gt_from_rec, mesh.vertices), mesh.faces,
+      ReadCornerUvsFile(workspace / "texture" / "uv.bin"),
+      cv::imread((workspace / "texture" / "atlas.png").string(), cv::IMREAD_COLOR)};
+  if (textured.atlas.empty())
+    throw Error("cannot read " + (workspace / "texture" / "atlas.png").string());
   if (textured.corner_uvs.size() != 3 * textured.faces.size())
     return Missing("texture/uv.bin does not match mesh/hand.ply (re-run the texture stage)");
   std::set<std::string> held_out;
@@ -229,7 +232,8 @@ Json EvaluateTexture(const fs::path& workspace, const GroundTruth& gt, const Sim
     if (fs::exists(mask_path)) {
       hand = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
       if (hand.empty()) throw Error("cannot read the GT mask " + mask_path.string());
-      if (hand.size() != photo.size()) cv::resize(hand, hand, photo.size(), 0, 0, cv::INTER_NEAREST);
+      if (hand.size() != photo.size())
+        cv::resize(hand, hand, photo.size(), 0, 0, cv::INTER_NEAREST);
       ++gt_masks;
     } else {
       hand = RenderCoverage(gt_caster, camera, pose);
