@@ -50,6 +50,9 @@ int RunSynth(const SynthCommand& command) {
                "triangles, hand covers {:.0f} % of a view on average; {:.1f} s",
                s.views, s.width, s.height, s.rotated_views, s.focal_px, s.hand_triangles,
                100 * s.mean_hand_coverage, s.total_seconds);
+  if (s.views_without_hand > 0)
+    spdlog::info("synth: {} views are panned away from the hand (no hand in frame)",
+                 s.views_without_hand);
   spdlog::info("synth: photos in {}, ground truth in {}", (command.out_dir / "images").string(),
                (command.out_dir / "gt").string());
   return 0;

@@ -50,12 +50,13 @@ std::vector<int> ViewsPerRing(int views, const std::vector<double>& elevations) 
   return counts;
 }
 
-// Picks round(fraction * n) views by the seed.
-std::vector<bool> RotatedViews(int n, double fraction, uint32_t seed) {
+// Picks round(fraction * n) views by the seed (and `salt`, so that different picks differ).
+std::vector<bool> PickViews(int n, double fraction, uint32_t seed, uint32_t salt) {
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) order[i] = i;
-  std::sort(order.begin(), order.end(),
-            [&](int a, int b) { return HashInts(seed, a, 7) < HashInts(seed, b, 7); });
+  std::sort(order.begin(), order.end(), [&](int a, int b) {
+    return HashInts(seed, a, salt) < HashInts(seed, b, salt);
+  });
   std::vector<bool> rotated(n, false);
   const int count = static_cast<int>(std::lround(fraction * n));
   for (int i = 0; i < count; ++i) rotated[order[i]] = true;
@@ -80,6 +81,7 @@ void SynthOptions::Describe(Fields& f) {
   f("hand_scale", hand_scale, "hand size relative to a 185 mm adult hand");
   f("radial_distortion", radial_distortion, "SIMPLE_RADIAL k of the lens");
   f("rotated_fraction", rotated_fraction, "share of photos stored with EXIF orientation 6");
+  f("no_hand_fraction", no_hand_fraction, "share of photos panned away: no hand in frame");
   f("antialias", antialias, "samples per pixel and axis");
   f("shadows", shadows, "soft key-light shadows");
   f("focal_35mm", focal_35mm, "35 mm equivalent focal length, mm");
@@ -99,6 +101,8 @@ void SynthOptions::Check() const {
   Require(hand_scale >= 0.3 && hand_scale <= 3, "hand_scale", "must be in [0.3, 3]");
   Require(std::abs(radial_distortion) <= 0.5, "radial_distortion", "must be in [-0.5, 0.5]");
   Require(rotated_fraction >= 0 && rotated_fraction <= 1, "rotated_fraction", "must be in [0, 1]");
+  Require(no_hand_fraction >= 0 && no_hand_fraction <= 0.5, "no_hand_fraction",
+          "must be in [0, 0.5]");
   Require(antialias >= 1 && antialias <= 8, "antialias", "must be in [1, 8]");
   Require(focal_35mm >= 10 && focal_35mm <= 200, "focal_35mm", "must be in [10, 200]");
   Require(focal_length_mm > 0, "focal_length_mm", "must be positive");
@@ -113,6 +117,24 @@ double FocalPixelsFrom35mm(double focal_35mm, int width, int height) {
   return focal_35mm * std::hypot(width, height) / kFullFrameDiagonalMm;
 }
 
+namespace {
+
+// The camera turned about its own y axis (left or right by `side`) so far that a sphere of
+// 0.14 m x hand_scale around the aim, `distance` away, leaves the horizontal field of view.
+Rigid3d PanAwayFromHand(const Camera& camera, const Rigid3d& cam_from_world,
+                        const Eigen::Vector3d& eye, double distance, const SynthOptions& options,
+                        double side) {
+  const double half_fov = std::atan(0.5 * camera.width / FocalLengthX(camera));
+  const double radius = std::min(0.14 * options.hand_scale, 0.9 * distance);
+  const double angle = (half_fov + std::asin(radius / distance) + 5 * kDegree) * (side < 0.5 ? -1 : 1);
+  Rigid3d panned;
+  panned.rotation = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()) * cam_from_world.rotation;
+  panned.translation = -(panned.rotation * eye);
+  return panned;
+}
+
+}  // namespace
+
 SynthRig PlaceCameras(const SynthOptions& options, const Eigen::Vector3d& target) {
   SynthRig rig;
   rig.camera = MakeCamera(CameraModel::kSimpleRadial, options.width, options.height,
@@ -123,7 +145,8 @@ SynthRig PlaceCameras(const SynthOptions& options, const Eigen::Vector3d& target
       options.rings == 3 ? std::vector<double>{30, 50, 70} : std::vector<double>{35, 60};
   const std::vector<int> counts = ViewsPerRing(options.views, elevations);
   const uint32_t seed = HashInts(static_cast<uint32_t>(options.seed), 0xCA3E7A5u);
-  const std::vector<bool> rotated = RotatedViews(options.views, options.rotated_fraction, seed);
+  const std::vector<bool> rotated = PickViews(options.views, options.rotated_fraction, seed, 7);
+  const std::vector<bool> no_hand = PickViews(options.views, options.no_hand_fraction, seed, 11);
   int index = 0;
   for (size_t ring = 0; ring < counts.size(); ++ring) {
     const double start = Uniform(HashInts(seed, ring, 1), 0, 360);
@@ -146,7 +169,8 @@ SynthRig PlaceCameras(const SynthOptions& options, const Eigen::Vector3d& target
           Eigen::AngleAxisd(u(8, -6, 6) * kDegree, Eigen::Vector3d::UnitZ()));
       pose.rotation = roll * pose.rotation;
       pose.translation = roll * pose.translation;
-      rig.views.push_back({ViewStem(index) + ".jpg", pose, rotated[index]});
+      if (no_hand[index]) pose = PanAwayFromHand(rig.camera, pose, eye, distance, options, u(9, 0, 1));
+      rig.views.push_back({ViewStem(index) + ".jpg", pose, rotated[index], !no_hand[index]});
     }
   }
   return rig;
@@ -282,12 +306,19 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
     if (options.write_depth)
       WriteColmapMap(out_dir / "gt" / "depth" / (stem + ".bin"), rendered.depth);
     const double coverage = cv::countNonZero(rendered.mask) / double(rendered.mask.total());
-    summary.mean_hand_coverage += coverage / rig.views.size();
-    summary.min_hand_coverage = std::min(summary.min_hand_coverage, coverage);
+    if (view.hand_in_frame) {
+      summary.mean_hand_coverage += coverage;
+      summary.min_hand_coverage = std::min(summary.min_hand_coverage, coverage);
+    } else {
+      ++summary.views_without_hand;
+      HR_CHECK(coverage == 0, "a view panned away from the hand still shows it");
+    }
     summary.rotated_views += view.stored_rotated;
     progress.Tick();
   }
   summary.render_seconds = SecondsSince(render_start);
+  const int hand_views = options.views - summary.views_without_hand;
+  if (hand_views > 0) summary.mean_hand_coverage /= hand_views;
 
   const std::filesystem::path gt = out_dir / "gt";
   WriteSparseModelText(gt, RigToSparseModel(rig));

@@ -69,6 +69,40 @@ TEST(Synth, CamerasLookAtTheHandFromRings) {
   EXPECT_EQ(rotated, 10);
 }
 
+TEST(Synth, ViewsWithoutTheHandArePannedAwayFromIt) {
+  SynthOptions options;
+  options.views = 20;
+  options.no_hand_fraction = 0.2;
+  const Eigen::Vector3d target(0, 0.08, 0.02);
+  options.no_hand_fraction = 0;
+  const SynthRig all = PlaceCameras(options, target);
+  options.no_hand_fraction = 0.2;
+  const SynthRig rig = PlaceCameras(options, target);
+  ASSERT_EQ(rig.views.size(), 20u);
+  int without = 0;
+  for (size_t i = 0; i < rig.views.size(); ++i) {
+    const SynthView& view = rig.views[i];
+    // Same place as without panning: only the direction changes.
+    EXPECT_LT((CameraCenter(view.cam_from_world) - CameraCenter(all.views[i].cam_from_world)).norm(),
+              1e-9);
+    if (view.hand_in_frame) continue;
+    ++without;
+    // Points of a 0.14 m sphere around the target are all outside the image (or behind).
+    for (int k = 0; k < 200; ++k) {
+      const double z = -1 + 2 * (k + 0.5) / 200, a = k * 2.399963;
+      const Eigen::Vector3d p =
+          target + 0.14 * Eigen::Vector3d(std::sqrt(1 - z * z) * std::cos(a),
+                                          std::sqrt(1 - z * z) * std::sin(a), z);
+      Eigen::Vector2d pixel;
+      if (!ProjectWorldPoint(rig.camera, view.cam_from_world, p, &pixel)) continue;
+      EXPECT_TRUE(pixel.x() < 0 || pixel.x() >= options.width || pixel.y() < 0 ||
+                  pixel.y() >= options.height)
+          << view.name << " " << pixel.transpose();
+    }
+  }
+  EXPECT_EQ(without, 4);
+}
+
 class CaptureTest : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {

@@ -30,6 +30,7 @@ struct SynthOptions {
   double hand_scale = 1.0;               // size relative to a 185 mm adult hand
   double radial_distortion = 0.0;        // SIMPLE_RADIAL k of the lens (0: none)
   double rotated_fraction = 0.25;        // share of photos stored with EXIF orientation 6
+  double no_hand_fraction = 0;           // share of photos panned away: no hand in frame
   int antialias = 2;                     // samples per pixel and axis
   bool shadows = true;                   // soft shadows of the key light
   double focal_35mm = 26;                // 35 mm equivalent focal length (EXIF), mm
@@ -49,6 +50,7 @@ struct SynthView {
   std::string name;  // "view_000.jpg"
   Rigid3d cam_from_world;
   bool stored_rotated = false;  // stored rotated 90 degrees counter-clockwise, EXIF orientation 6
+  bool hand_in_frame = true;    // false: panned away from the hand (no_hand_fraction)
 };
 
 struct SynthRig {
@@ -61,7 +63,9 @@ double FocalPixelsFrom35mm(double focal_35mm, int width, int height);
 
 // Cameras on rings around `target` like a person walking a phone around the hand: ring
 // elevations 30/50/70 degrees (2 rings: 35/60), views shared in proportion to the ring's
-// circumference, azimuth/elevation/distance/aim/roll jittered by the seed.
+// circumference, azimuth/elevation/distance/aim/roll jittered by the seed. A no_hand_fraction of
+// them (picked by the seed) are panned sideways about the camera's own y axis until a sphere of
+// 0.14 m x hand_scale around `target` lies outside the field of view.
 SynthRig PlaceCameras(const SynthOptions& options, const Eigen::Vector3d& target);
 
 // The rig as a COLMAP model (no 3D points) and the joints as JSON (see gt/README.txt).
@@ -75,7 +79,8 @@ struct SynthSummary {
   double focal_px = 0;
   size_t hand_vertices = 0, hand_triangles = 0;
   double mean_hand_coverage = 0;  // mean fraction of mask pixels per view
-  double min_hand_coverage = 0;
+  double min_hand_coverage = 0;   // over the views with the hand in frame
+  int views_without_hand = 0;     // panned away (no_hand_fraction)
   double mesh_seconds = 0, render_seconds = 0, total_seconds = 0;
 };
 
