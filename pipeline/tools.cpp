@@ -53,6 +53,8 @@ int RunSynth(const SynthCommand& command) {
   if (s.views_without_hand > 0)
     spdlog::info("synth: {} views are panned away from the hand (no hand in frame)",
                  s.views_without_hand);
+  if (s.views_with_second_hand > 0)
+    spdlog::info("synth: {} views show part of the second hand", s.views_with_second_hand);
   spdlog::info("synth: photos in {}, ground truth in {}", (command.out_dir / "images").string(),
                (command.out_dir / "gt").string());
   return 0;

@@ -82,6 +82,7 @@ void SynthOptions::Describe(Fields& f) {
   f("radial_distortion", radial_distortion, "SIMPLE_RADIAL k of the lens");
   f("rotated_fraction", rotated_fraction, "share of photos stored with EXIF orientation 6");
   f("no_hand_fraction", no_hand_fraction, "share of photos panned away: no hand in frame");
+  f("second_hand", second_hand, "the other hand, flat, on the table beside the scanned one");
   f("antialias", antialias, "samples per pixel and axis");
   f("shadows", shadows, "soft key-light shadows");
   f("focal_35mm", focal_35mm, "35 mm equivalent focal length, mm");
@@ -259,6 +260,35 @@ void WritePng(const std::filesystem::path& path, const cv::Mat& image) {
   WriteFileAtomic(path, std::string(bytes.begin(), bytes.end()));
 }
 
+// The other hand, flat, resting on the table 0.42 m (times the hand scale) to the thumb side of
+// the scanned one (its thumb toward it), so that it enters the frame of some views.
+HandModel OtherHand(const HandOptions& scanned) {
+  HandOptions options = scanned;
+  options.side = scanned.side == Handedness::kRight ? Handedness::kLeft : Handedness::kRight;
+  options.pose = HandPose::kFlat;
+  HandModel other = BuildHand(options);
+  // A right hand's thumb points toward -x (synth/hand_model.h).
+  const double dx = (scanned.side == Handedness::kRight ? -0.42 : 0.42) * scanned.scale;
+  const Eigen::Vector3d shift(dx, 0, 0);
+  for (Eigen::Vector3f& v : other.mesh.vertices) v += shift.cast<float>();
+  for (Eigen::Vector3d& j : other.joints) j += shift;
+  other.offset += shift;
+  return other;
+}
+
+// Does any of (a subsample of) the second hand's vertices project into the view?
+bool SecondHandInFrame(const SynthScene& scene, const Camera& camera, const Rigid3d& pose) {
+  const std::optional<HandModel>& other = scene.other_hand();
+  if (!other) return false;
+  for (size_t i = 0; i < other->mesh.vertices.size(); i += 97) {
+    Eigen::Vector2d pixel;
+    if (ProjectWorldPoint(camera, pose, other->mesh.vertices[i].cast<double>(), &pixel) &&
+        pixel.x() >= 0 && pixel.y() >= 0 && pixel.x() < camera.width && pixel.y() < camera.height)
+      return true;
+  }
+  return false;
+}
+
 void PrepareOutput(const std::filesystem::path& out, bool with_depth) {
   for (const char* sub : {"images", "gt"})
     if (std::filesystem::exists(out / sub))
@@ -280,7 +310,9 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
   hand_options.side = options.hand;
   hand_options.scale = options.hand_scale;
   hand_options.voxel_mm = options.mesh_voxel_mm;
-  const SynthScene scene(BuildHand(hand_options), static_cast<uint32_t>(options.seed));
+  const SynthScene scene(BuildHand(hand_options), static_cast<uint32_t>(options.seed),
+                         options.second_hand ? std::optional<HandModel>(OtherHand(hand_options))
+                                             : std::nullopt);
   SynthSummary summary;
   summary.mesh_seconds = SecondsSince(start);
   summary.hand_vertices = scene.hand().mesh.vertices.size();
@@ -314,6 +346,7 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
       HR_CHECK(coverage == 0, "a view panned away from the hand still shows it");
     }
     summary.rotated_views += view.stored_rotated;
+    summary.views_with_second_hand += SecondHandInFrame(scene, rig.camera, view.cam_from_world);
     progress.Tick();
   }
   summary.render_seconds = SecondsSince(render_start);

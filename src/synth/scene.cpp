@@ -106,12 +106,27 @@ Lighting MakeLighting(uint32_t seed) {
 
 }  // namespace
 
-SynthScene::SynthScene(HandModel hand, uint32_t seed)
-    : hand_(std::move(hand)), seed_(seed), skin_(hand_, seed), caster_({}, {}) {
+SynthScene::SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> other_hand)
+    : hand_(std::move(hand)),
+      seed_(seed),
+      skin_(hand_, seed),
+      other_hand_(std::move(other_hand)),
+      caster_({}, {}) {
   MeshBuilder mesh;
   mesh.vertices = hand_.mesh.vertices;
   mesh.faces = hand_.mesh.faces;
   mesh.ids.assign(hand_.mesh.faces.size(), static_cast<uint32_t>(SceneSurface::kHand));
+  size_t other_first_vertex = 0;
+  if (other_hand_) {
+    other_skin_.emplace(*other_hand_, seed);
+    other_first_vertex = mesh.vertices.size();
+    const int shift = static_cast<int>(other_first_vertex);
+    for (const Eigen::Vector3f& v : other_hand_->mesh.vertices) mesh.Add(v);
+    for (const Eigen::Vector3i& f : other_hand_->mesh.faces)
+      mesh.faces.push_back(f + Eigen::Vector3i::Constant(shift));
+    mesh.ids.resize(mesh.faces.size(), static_cast<uint32_t>(SceneSurface::kOtherHand));
+    AddSleeve(*other_hand_, &mesh);
+  }
   mesh.Box({-0.7f, -0.45f, -0.03f}, {0.7f, 0.55f, 0.0f}, SceneSurface::kTable, false);
   AddSleeve(hand_, &mesh);
   mesh.Box({-2.2f, -2.0f, -0.75f}, {2.2f, 2.6f, 1.7f}, SceneSurface::kRoom, true);
@@ -119,10 +134,14 @@ SynthScene::SynthScene(HandModel hand, uint32_t seed)
   faces_ = mesh.faces;
   normals_.assign(vertices_.size(), Eigen::Vector3f::Zero());
   std::copy(hand_.mesh.normals.begin(), hand_.mesh.normals.end(), normals_.begin());
+  if (other_hand_)
+    std::copy(other_hand_->mesh.normals.begin(), other_hand_->mesh.normals.end(),
+              normals_.begin() + static_cast<long>(other_first_vertex));
   caster_ = RayCaster(mesh.vertices, mesh.faces, mesh.ids);
   for (size_t f = 0; f < faces_.size(); ++f) {
     const auto id = static_cast<SceneSurface>(mesh.ids[f]);
-    if (id != SceneSurface::kHand && id != SceneSurface::kSleeve) continue;
+    if (id != SceneSurface::kHand && id != SceneSurface::kSleeve && id != SceneSurface::kOtherHand)
+      continue;
     for (int c = 0; c < 3; ++c) occluder_box_.extend(vertices_[faces_[f][c]]);
   }
   for (const Eigen::Vector3f& v : hand_.mesh.vertices) contact_box_.extend(v);
@@ -149,7 +168,9 @@ Eigen::Vector3d SynthScene::HandCentre() const {
 }
 
 Eigen::Vector3f SynthScene::ShadingNormal(const RayHit& hit) const {
-  if (hit.geometry_id != static_cast<uint32_t>(SceneSurface::kHand)) return hit.normal;
+  if (hit.geometry_id != static_cast<uint32_t>(SceneSurface::kHand) &&
+      hit.geometry_id != static_cast<uint32_t>(SceneSurface::kOtherHand))
+    return hit.normal;
   const Eigen::Vector3i& f = faces_[hit.triangle];
   const Eigen::Vector3f n = (1 - hit.barycentric.sum()) * normals_[f[0]] +
                             hit.barycentric.x() * normals_[f[1]] +
@@ -163,6 +184,11 @@ Eigen::Vector3f SynthScene::Albedo(SceneSurface surface, const Eigen::Vector3f& 
   switch (surface) {
     case SceneSurface::kHand: {
       const SkinMaterial skin = skin_.At(p);
+      *specular = skin.specular;
+      return skin.albedo;
+    }
+    case SceneSurface::kOtherHand: {
+      const SkinMaterial skin = other_skin_->At(p);
       *specular = skin.specular;
       return skin.albedo;
     }
@@ -229,7 +255,8 @@ Eigen::Vector3f SynthScene::Shade(const Ray& ray, const RayHit& hit, uint32_t sa
                                     HashToUnit(HashInts(sample_hash, 4)));
     irradiance *= AmbientVisibility(p, n, ao_jitter);
   }
-  const float wrap = surface == SceneSurface::kHand ? 0.25f : 0.0f;
+  const bool skin = surface == SceneSurface::kHand || surface == SceneSurface::kOtherHand;
+  const float wrap = skin ? 0.25f : 0.0f;
   const float key_cos = (n.dot(l.key_direction) + wrap) / (1 + wrap);
   float key = 0;
   if (key_cos > 0) {

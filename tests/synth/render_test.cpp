@@ -162,5 +162,34 @@ TEST(Render, SameSeedGivesIdenticalBytes) {
   EXPECT_NE(0, std::memcmp(va.bgr.data, other.bgr.data, va.bgr.total() * 3));
 }
 
+// A second hand on the table is rendered (skin, with depth) but is not in the scanned hand's mask.
+TEST(SecondHand, IsRenderedButNotMasked) {
+  HandOptions scanned;
+  scanned.voxel_mm = 1.5;
+  HandOptions other_options = scanned;
+  other_options.side = Handedness::kLeft;
+  other_options.pose = HandPose::kFlat;
+  HandModel other = BuildHand(other_options);
+  const Eigen::Vector3d shift(-0.3, 0, 0);
+  for (Eigen::Vector3f& v : other.mesh.vertices) v += shift.cast<float>();
+  for (Eigen::Vector3d& j : other.joints) j += shift;
+  other.offset += shift;
+  const Eigen::Vector3d palm = other.joints[9];  // middle MCP
+  const SynthScene scene(BuildHand(scanned), kSeed, other);
+  ASSERT_TRUE(scene.other_hand().has_value());
+  SynthOptions options;
+  options.width = 320;
+  options.height = 240;
+  SynthRig rig = PlaceCameras(options, scene.HandCentre());
+  const Rigid3d above = LookAt(palm + Eigen::Vector3d(0, -0.05, 0.35), palm, Eigen::Vector3d::UnitY());
+  const RenderedView view = RenderView(scene, rig.camera, above, {}, 1);
+  int col = 0, row = 0;
+  double depth = 0;
+  ASSERT_TRUE(PixelOf(rig.camera, above, palm + Eigen::Vector3d(0, 0, 0.01), &col, &row, &depth));
+  EXPECT_EQ(view.mask.at<uint8_t>(row, col), 0);  // not the scanned hand
+  EXPECT_GT(view.depth.at(row, col), 0.2f);        // but something is there, near the palm's top
+  EXPECT_LT(std::abs(view.depth.at(row, col) - depth), 0.03);
+}
+
 }  // namespace
 }  // namespace handrig

@@ -31,6 +31,7 @@ struct SynthOptions {
   double radial_distortion = 0.0;        // SIMPLE_RADIAL k of the lens (0: none)
   double rotated_fraction = 0.25;        // share of photos stored with EXIF orientation 6
   double no_hand_fraction = 0;           // share of photos panned away: no hand in frame
+  bool second_hand = false;  // the other hand, flat, on the table 0.42 m (x scale) to the thumb side
   int antialias = 2;                     // samples per pixel and axis
   bool shadows = true;                   // soft shadows of the key light
   double focal_35mm = 26;                // 35 mm equivalent focal length (EXIF), mm
@@ -81,6 +82,7 @@ struct SynthSummary {
   double mean_hand_coverage = 0;  // mean fraction of mask pixels per view
   double min_hand_coverage = 0;   // over the views with the hand in frame
   int views_without_hand = 0;     // panned away (no_hand_fraction)
+  int views_with_second_hand = 0;  // with part of the second hand in frame (second_hand)
   double mesh_seconds = 0, render_seconds = 0, total_seconds = 0;
 };
 

@@ -9,6 +9,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 #include <cstdint>
+#include <optional>
 #include <vector>
 
 #include "handrig/geometry/raycast.h"
@@ -18,7 +19,13 @@
 namespace handrig {
 
 // RayHit::geometry_id of the scene's surfaces.
-enum class SceneSurface : uint32_t { kHand = 0, kTable = 1, kSleeve = 2, kRoom = 3 };
+enum class SceneSurface : uint32_t {
+  kHand = 0,
+  kTable = 1,
+  kSleeve = 2,
+  kRoom = 3,
+  kOtherHand = 4  // a second hand (not the one scanned: not in the masks or the GT)
+};
 
 struct Lighting {
   Eigen::Vector3f key_direction;  // unit, toward the light
@@ -30,12 +37,14 @@ struct Lighting {
 
 class SynthScene {
  public:
-  SynthScene(HandModel hand, uint32_t seed);
+  // `other_hand`: a second hand somewhere on the table, with its own sleeve (optional).
+  SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> other_hand = std::nullopt);
   SynthScene(const SynthScene&) = delete;  // the skin texture refers to hand_
   SynthScene& operator=(const SynthScene&) = delete;
 
   const RayCaster& caster() const { return caster_; }
   const HandModel& hand() const { return hand_; }
+  const std::optional<HandModel>& other_hand() const { return other_hand_; }
   const Lighting& lighting() const { return lighting_; }
   // The point cameras look at: the centre of the hand's joints' bounding box.
   Eigen::Vector3d HandCentre() const;
@@ -61,10 +70,12 @@ class SynthScene {
   HandModel hand_;
   uint32_t seed_;
   SkinTexture skin_;
+  std::optional<HandModel> other_hand_;
+  std::optional<SkinTexture> other_skin_;
   Newspaper newspaper_;
   Eigen::Vector3f sleeve_colour_;
   Lighting lighting_;
-  std::vector<Eigen::Vector3f> vertices_, normals_;  // normals_: per vertex of the hand, else 0
+  std::vector<Eigen::Vector3f> vertices_, normals_;  // normals_: per vertex of the hands, else 0
   std::vector<Eigen::Vector3i> faces_;
   Eigen::AlignedBox3f occluder_box_;  // hand and sleeve: nothing else casts shadows
   Eigen::AlignedBox3f contact_box_;   // where ambient occlusion is traced
