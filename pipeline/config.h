@@ -18,14 +18,29 @@
 #include "handrig/rig/skeleton.h"
 #include "handrig/rig/skin.h"
 #include "handrig/segment/segment.h"
+#include "handrig/sfm/global_mapper.h"
 
 namespace handrig {
+
+// The sfm section: colmap mapper's options and handrig's global mapper's (keys global_*).
+struct SfmStageOptions : SfmOptions {
+  GlobalMapperOptions global;
+
+  void Describe(Fields& f) {
+    SfmOptions::Describe(f);
+    global.Describe(f);
+  }
+  void Check() const {
+    SfmOptions::Check();
+    global.Check();
+  }
+};
 
 struct Config {
   IngestOptions ingest;
   FeaturesOptions features;
   MatchingOptions matching;
-  SfmOptions sfm;
+  SfmStageOptions sfm;
   UndistortOptions undistort;
   HandDetectorOptions keypoints2d;
   MvsOptions mvs;

@@ -9,6 +9,8 @@
 #include "handrig/core/log.h"
 #include "handrig/io/colmap_model.h"
 #include "handrig/io/ply.h"
+#include "handrig/sfm/database.h"
+#include "handrig/sfm/global_mapper.h"
 #include "pipeline/stages.h"
 
 namespace handrig {
@@ -114,16 +116,68 @@ StageResult RunMatchingStage(StageContext& ctx) {
   return result;
 }
 
+// handrig's global mapper on the matches database. Returns an empty model when its result failed
+// the self-checks and fallback is allowed (the reason goes to *fallback_reason).
+SparseModel RunGlobalSfm(const StageContext& ctx, nlohmann::json* summary,
+                         std::string* fallback_reason) {
+  const SfmStageOptions& options = ctx.config->sfm;
+  GlobalMapperResult result;
+  try {
+    const MatchDatabase database = ReadMatchDatabase(ctx.In("colmap/database.db"));
+    result = RunGlobalMapper(database, options.global, options.refine_principal_point, ctx.threads);
+  } catch (const Error& e) {
+    if (!options.global.fallback_to_colmap) throw;
+    *fallback_reason = std::string(e.what()) + (e.why().empty() ? "" : ": " + e.why());
+    return {};
+  }
+  const GlobalMapperSummary& s = result.summary;
+  *summary = {{"database_pairs", s.database_pairs},
+              {"view_graph_pairs", s.view_graph_pairs},
+              {"loop_rejected_pairs", s.loop_rejected_pairs},
+              {"rotation_rejected_pairs", s.rotation_rejected_pairs},
+              {"component_images", s.component_images},
+              {"tracks", s.tracks},
+              {"inconsistent_tracks", s.inconsistent_tracks},
+              {"positioning_tracks", s.positioning_tracks},
+              {"registered", s.registered},
+              {"points", s.points},
+              {"mean_reprojection_error_px", s.mean_reprojection_error_px},
+              {"seconds", {{"view_graph", s.seconds_view_graph},
+                           {"rotations", s.seconds_rotations},
+                           {"tracks", s.seconds_tracks},
+                           {"positioning", s.seconds_positioning},
+                           {"refinement", s.seconds_refinement}}},
+              {"checks_passed", s.checks_passed},
+              {"check_failure", s.check_failure}};
+  spdlog::info("sfm: global mapper: {}/{} images, {} points, {:.2f} px ({} of {} pairs kept)",
+               s.registered, s.images, s.points, s.mean_reprojection_error_px,
+               s.view_graph_pairs - s.loop_rejected_pairs - s.rotation_rejected_pairs,
+               s.database_pairs);
+  if (s.checks_passed) return std::move(result.model);
+  if (!options.global.fallback_to_colmap)
+    throw Error("the global mapper's reconstruction failed its self-check", s.check_failure,
+                "use --set sfm.mapper=incremental, or sfm.global_fallback_to_colmap=true");
+  *fallback_reason = "self-check failed: " + s.check_failure;
+  return {};
+}
+
 StageResult RunSfmStage(StageContext& ctx) {
-  const SfmOptions& options = ctx.config->sfm;
-  if (options.mapper == MapperKind::kGlobal)
-    throw InputError("sfm.mapper=global is not built yet",
-                     "handrig's own global mapper is a later issue",
-                     "use --set sfm.mapper=incremental (the default)");
+  const SfmStageOptions& options = ctx.config->sfm;
   const IngestedSet set = LoadIngested(ctx);
-  const SparseModel model =
-      RunIncrementalMapper(ctx.In("colmap/database.db"), ctx.In("images"), ctx.tmp / "mapper",
-                           options, ctx.threads, ctx.log_file);
+  SparseModel model;
+  nlohmann::json global_summary = nlohmann::json::object();
+  std::string fallback_reason;
+  if (options.mapper == MapperKind::kGlobal) {
+    model = RunGlobalSfm(ctx, &global_summary, &fallback_reason);
+    if (!fallback_reason.empty())
+      spdlog::warn("sfm: the global mapper's result is not usable ({}): falling back to colmap "
+                   "mapper",
+                   fallback_reason);
+  }
+  const bool used_colmap = model.images.empty();
+  if (used_colmap)
+    model = RunIncrementalMapper(ctx.In("colmap/database.db"), ctx.In("images"), ctx.tmp / "mapper",
+                                 options, ctx.threads, ctx.log_file);
 
   std::vector<std::string> unregistered;
   std::set<std::string> registered_names;
@@ -160,9 +214,15 @@ StageResult RunSfmStage(StageContext& ctx) {
                     {"mean_track_length", model.MeanTrackLength()},
                     {"unregistered", unregistered},
                     {"focal_change_from_prior", focal_change},
-                    {"mapper", EnumToString(options.mapper)}};
-  result.line = fmt::format("{}/{} images registered, {} points, {:.2f} px mean reprojection error",
-                            registered, total, model.points.size(), model.MeanReprojectionError());
+                    {"mapper", EnumToString(options.mapper)},
+                    {"mapper_used", used_colmap ? "colmap mapper" : "global"},
+                    {"fallback_reason", fallback_reason},
+                    {"global", global_summary}};
+  result.line = fmt::format("{}/{} images registered, {} points, {:.2f} px mean reprojection error{}",
+                            registered, total, model.points.size(), model.MeanReprojectionError(),
+                            fallback_reason.empty() ? ""
+                                                    : " (colmap mapper: the global mapper's "
+                                                      "result was not usable)");
   return result;
 }
 
