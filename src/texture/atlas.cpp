@@ -194,47 +194,67 @@ double SeamRms(const Levelling& l) {
   return n ? std::sqrt(sum / n) : 0;
 }
 
-// Least squares: seams g_a - g_b = f_b - f_a (weight 1), in-chart edges g_u - g_w = 0 (weight
-// level_smoothness), and 1e-3 g = 0 to fix the common offset.
+// Least squares: seams g_a - g_b = f_b - f_a, in-chart edges g_u - g_w = 0 (weight
+// level_smoothness), and 1e-6 g = 0 to fix the common offset. The seam equations are robust
+// (Huber, iteratively reweighted): a seam vertex whose colours disagree by much more than
+// kSeamHuber after levelling is a geometry error (the vertex projects onto different surface
+// points in the two photos), not an exposure difference, and must not shift whole charts.
+constexpr double kSeamHuber = 8;  // grey levels
+constexpr int kSeamIterations = 5;
+
 void SolveLevelling(const TriangleMesh& mesh, const std::vector<Chart>& charts, double smoothness,
                     Levelling* l) {
   const int n = static_cast<int>(l->colour.size());
-  std::vector<Eigen::Triplet<double>> t;
-  Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
-  auto pair = [&](int i, int j, double w) {
-    t.emplace_back(i, i, w);
-    t.emplace_back(j, j, w);
-    t.emplace_back(i, j, -w);
-    t.emplace_back(j, i, -w);
+  std::vector<Eigen::Triplet<double>> fixed;
+  auto pair = [](std::vector<Eigen::Triplet<double>>* t, int i, int j, double w) {
+    t->emplace_back(i, i, w);
+    t->emplace_back(j, j, w);
+    t->emplace_back(i, j, -w);
+    t->emplace_back(j, i, -w);
   };
-  for (const auto& cs : l->unknown)
-    for (auto a = cs.begin(); a != cs.end(); ++a)
-      for (auto b = std::next(a); b != cs.end(); ++b) {
-        pair(a->second, b->second, 1);
-        const cv::Vec3f d = l->colour[b->second] - l->colour[a->second];
-        for (int ch = 0; ch < 3; ++ch) {
-          rhs(a->second, ch) += d[ch];
-          rhs(b->second, ch) -= d[ch];
-        }
-      }
   for (size_t ci = 0; ci < charts.size(); ++ci) {
     if (charts[ci].view < 0) continue;
     for (int f : charts[ci].faces)
       for (int k = 0; k < 3; ++k) {
         const int u = mesh.faces[f][k], w = mesh.faces[f][(k + 1) % 3];
-        pair(l->unknown[u].at(static_cast<int>(ci)), l->unknown[w].at(static_cast<int>(ci)),
+        pair(&fixed, l->unknown[u].at(static_cast<int>(ci)), l->unknown[w].at(static_cast<int>(ci)),
              0.5 * smoothness);  // each interior edge is seen from both faces
       }
   }
-  for (int i = 0; i < n; ++i) t.emplace_back(i, i, 1e-6);
-  Eigen::SparseMatrix<double> a(n, n);
-  a.setFromTriplets(t.begin(), t.end());
-  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(a);
-  if (solver.info() != Eigen::Success)
-    throw Error("texture: seam levelling failed", "the sparse factorisation did not succeed",
-                "set texture.level_seams=false");
-  const Eigen::MatrixXd g = solver.solve(rhs);
-  for (int i = 0; i < n; ++i) l->correction[i] = cv::Vec3f(g(i, 0), g(i, 1), g(i, 2));
+  for (int i = 0; i < n; ++i) fixed.emplace_back(i, i, 1e-6);
+  std::vector<std::pair<int, int>> seams;
+  for (const auto& cs : l->unknown)
+    for (auto a = cs.begin(); a != cs.end(); ++a)
+      for (auto b = std::next(a); b != cs.end(); ++b) seams.emplace_back(a->second, b->second);
+  std::vector<double> weight(seams.size(), 1.0);
+  for (int iteration = 0; iteration < kSeamIterations; ++iteration) {
+    std::vector<Eigen::Triplet<double>> t = fixed;
+    Eigen::MatrixXd rhs = Eigen::MatrixXd::Zero(n, 3);
+    for (size_t e = 0; e < seams.size(); ++e) {
+      const auto [ia, ib] = seams[e];
+      pair(&t, ia, ib, weight[e]);
+      const cv::Vec3f d = l->colour[ib] - l->colour[ia];
+      for (int ch = 0; ch < 3; ++ch) {
+        rhs(ia, ch) += weight[e] * d[ch];
+        rhs(ib, ch) -= weight[e] * d[ch];
+      }
+    }
+    Eigen::SparseMatrix<double> a(n, n);
+    a.setFromTriplets(t.begin(), t.end());
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> solver(a);
+    if (solver.info() != Eigen::Success)
+      throw Error("texture: seam levelling failed", "the sparse factorisation did not succeed",
+                  "set texture.level_seams=false");
+    const Eigen::MatrixXd g = solver.solve(rhs);
+    for (int i = 0; i < n; ++i) l->correction[i] = cv::Vec3f(g(i, 0), g(i, 1), g(i, 2));
+    for (size_t e = 0; e < seams.size(); ++e) {
+      const auto [ia, ib] = seams[e];
+      const double r =
+          cv::norm((l->colour[ia] + l->correction[ia]) - (l->colour[ib] + l->correction[ib])) /
+          std::sqrt(3.0);
+      weight[e] = r <= kSeamHuber ? 1.0 : kSeamHuber / r;
+    }
+  }
 }
 
 // Interpolates the corrections of a chart's vertices over its triangles in the atlas, grows them

@@ -50,8 +50,9 @@ MeshAdjacency BuildAdjacency(const TriangleMesh& mesh);
 // A view that may texture a face.
 struct FaceCandidate {
   int view = 0;
-  float quality = 0;  // gradient magnitude integral (+1 per pixel) over the projection
-  cv::Vec3f colour;   // mean BGR over the projection, 0..255
+  float quality = 0;         // gradient magnitude integral (+1 per pixel) over the projection
+  cv::Vec3f colour;          // mean BGR over the projection, 0..255
+  bool back_facing = false;  // seen from the side opposite to its (b - a) x (c - a) normal
 };
 using Candidates = std::vector<std::vector<FaceCandidate>>;  // per face
 

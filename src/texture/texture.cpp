@@ -42,8 +42,12 @@ TextureResult BuildTexture(const TriangleMesh& mesh, const std::vector<TextureVi
 
   std::vector<std::vector<Eigen::Vector2f>> projections;
   Candidates candidates = CollectCandidates(mesh, views, options, &projections);
-  long num_candidates = 0;
-  for (const auto& c : candidates) num_candidates += static_cast<long>(c.size());
+  long num_candidates = 0, num_back_facing = 0;
+  for (const auto& face : candidates)
+    for (const FaceCandidate& c : face) {
+      ++num_candidates;
+      num_back_facing += c.back_facing;
+    }
   if (num_candidates == 0)
     throw Error("texture: no view sees any face of the mesh",
                 fmt::format("{} views, {} faces: every face is outside the images, behind the "
@@ -67,6 +71,11 @@ TextureResult BuildTexture(const TriangleMesh& mesh, const std::vector<TextureVi
   s.num_label_changes = changes;
   s.mean_candidates = double(num_candidates) / mesh.faces.size();
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  if (num_back_facing > num_candidates / 2)
+    s.warnings.push_back(fmt::format(
+        "the cameras see the back of {:.0f} % of the faces they see: the mesh is oriented inward "
+        "(faces clockwise seen from outside)",
+        100.0 * num_back_facing / num_candidates));
   if (s.num_unseen_faces > s.num_faces / 4)
     s.warnings.push_back(
         fmt::format("{} of {} faces are seen by no photo and coloured by diffusion",

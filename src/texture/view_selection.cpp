@@ -138,23 +138,39 @@ ViewFaceScan ScanView(const TriangleMesh& mesh, const FaceGeometry& geometry,
   const Eigen::Vector3f centre = CameraCenter(view.cam_from_world).cast<float>();
   const float min_cos = static_cast<float>(std::cos(options.max_view_angle_deg * M_PI / 180));
   const int w = view.camera.width, h = view.camera.height;
+  int outside = 0, oblique = 0, unmasked = 0, hidden = 0;
   for (size_t f = 0; f < mesh.faces.size(); ++f) {
     const Eigen::Vector3i& face = mesh.faces[f];
     const std::array<Eigen::Vector2f, 3> p = {projected[face[0]], projected[face[1]],
                                               projected[face[2]]};
-    if (!Inside(p[0], w, h) || !Inside(p[1], w, h) || !Inside(p[2], w, h)) continue;
+    if (!Inside(p[0], w, h) || !Inside(p[1], w, h) || !Inside(p[2], w, h)) {
+      ++outside;
+      continue;
+    }
+    // Two-sided: the face's side toward the camera counts (a back face is occluded by the
+    // front of the hand anyway), so that a mesh oriented inward still textures.
     const Eigen::Vector3f to_camera = (centre - geometry.centroid[f]).normalized();
-    if (geometry.normal[f].dot(to_camera) < min_cos) continue;
+    const float cosine = geometry.normal[f].dot(to_camera);
+    if (std::abs(cosine) < min_cos) {
+      ++oblique;
+      continue;
+    }
+    const Eigen::Vector3f normal = cosine > 0 ? geometry.normal[f] : -geometry.normal[f];
     const Eigen::Vector2f pc = (p[0] + p[1] + p[2]) / 3;
     if (!maps.mask.empty() &&
-        maps.mask.at<uint8_t>(static_cast<int>(pc.y()), static_cast<int>(pc.x())) == 0)
+        maps.mask.at<uint8_t>(static_cast<int>(pc.y()), static_cast<int>(pc.x())) == 0) {
+      ++unmasked;
       continue;
-    bool occluded = IsOccluded(caster, geometry.centroid[f], geometry.normal[f], centre);
+    }
+    bool occluded = IsOccluded(caster, geometry.centroid[f], normal, centre);
     for (int k = 0; k < 3 && !occluded; ++k) {
       const Eigen::Vector3f corner = 0.9f * mesh.vertices[face[k]] + 0.1f * geometry.centroid[f];
-      occluded = IsOccluded(caster, corner, geometry.normal[f], centre);
+      occluded = IsOccluded(caster, corner, normal, centre);
     }
-    if (occluded) continue;
+    if (occluded) {
+      ++hidden;
+      continue;
+    }
     double gradient = 0;
     cv::Vec3d colour(0, 0, 0);
     int pixels = 0;
@@ -165,6 +181,7 @@ ViewFaceScan ScanView(const TriangleMesh& mesh, const FaceGeometry& geometry,
     });
     FaceCandidate cand;
     cand.view = view_index;
+    cand.back_facing = cosine < 0;
     if (pixels == 0) {  // smaller than a pixel: the centroid's values times the projected area
       const float area = 0.5f * std::abs((p[1] - p[0]).x() * (p[2] - p[0]).y() -
                                          (p[1] - p[0]).y() * (p[2] - p[0]).x());
@@ -177,6 +194,10 @@ ViewFaceScan ScanView(const TriangleMesh& mesh, const FaceGeometry& geometry,
     }
     scan.candidates.emplace_back(static_cast<int>(f), cand);
   }
+  spdlog::debug(
+      "texture: view {}: {} faces candidates; {} outside the image, {} turned away or "
+      "oblique, {} outside the mask, {} occluded",
+      view.name, scan.candidates.size(), outside, oblique, unmasked, hidden);
   return scan;
 }
 

@@ -182,7 +182,9 @@ TEST(BuildTexture, ExposureDifferencesAreLevelled) {
   TextureOptions off;
   off.level_seams = false;
   const TextureResult raw = BuildTexture(sphere, views, off);
-  const TextureResult levelled = BuildTexture(sphere, views, {});
+  TextureOptions on;
+  on.level_seams = true;
+  const TextureResult levelled = BuildTexture(sphere, views, on);
   EXPECT_GT(raw.summary.seam_rms_before, 10);
   EXPECT_DOUBLE_EQ(raw.summary.seam_rms_after, raw.summary.seam_rms_before);
   EXPECT_LT(levelled.summary.seam_rms_after, 0.25 * levelled.summary.seam_rms_before);

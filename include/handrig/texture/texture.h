@@ -19,7 +19,8 @@
 //
 // Algorithm (after Waechter, Moehrle, Goesele 2014, "Let there be color!", as in mvs-texturing):
 //  1. Candidate views per face: the face is in front of the camera, all three corners project
-//     inside the image, the view direction is within max_view_angle_deg of the face normal, the
+//     inside the image, the view direction is within max_view_angle_deg of the face normal
+//     (either side: an inward-oriented mesh still textures, with a warning), the
 //     centroid falls in the (dilated) hand mask, and the centroid and the three corners (pulled
 //     10 % toward the centroid) are not occluded (embree shadow rays against the mesh itself).
 //  2. Data term: the gradient magnitude integral over the face's projection (Sobel on grey, plus 1
@@ -66,8 +67,11 @@ struct TextureOptions {
   double outlier_min_distance = 0.1;  // colour distance (RGB, 0..1) never called an outlier
   double outlier_mad_factor = 3;      // outliers: farther than this many MADs from the median
   int padding_px = 3;                 // real image pixels kept around each chart, px
-  bool level_seams = true;            // global seam levelling (off: for comparisons)
-  double level_smoothness = 0.1;      // weight of the in-chart smoothness of the corrections
+  // Global seam levelling (step 6). Off by default: on samples/hand24 (one exposure for all
+  // photos) it lowers the re-rendering PSNR from 23.4 to 19.5 dB, because the seam differences
+  // there come from geometry error, not exposure. On for photos of varying exposure.
+  bool level_seams = false;
+  double level_smoothness = 0.1;  // weight of the in-chart smoothness of the corrections
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
