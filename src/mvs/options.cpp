@@ -9,7 +9,8 @@ void MvsOptions::Describe(Fields& f) {
   f("num_iterations", num_iterations, "propagation + refinement sweeps at the coarsest scale");
   f("num_refine_iterations", num_refine_iterations,
     "sweeps at each finer scale, starting from the upsampled coarser result");
-  f("num_geom_iterations", num_geom_iterations, "sweeps of the geometric-consistency pass");
+  f("num_geom_iterations", num_geom_iterations,
+    "sweeps of the geometric-consistency pass (0: only its filter on the photometric maps)");
   f("num_scales", num_scales, "coarse-to-fine levels (1 = full resolution only)");
   f("num_source_views", num_source_views, "source views selected per reference view");
   f("num_best_views", num_best_views, "multi-view cost: mean of the best K source costs");
@@ -55,8 +56,8 @@ void MvsOptions::Check() const {
   Require(num_iterations >= 1 && num_iterations <= 20, "mvs.num_iterations", "in [1, 20]");
   Require(num_refine_iterations >= 1 && num_refine_iterations <= 20, "mvs.num_refine_iterations",
           "in [1, 20]");
-  Require(num_geom_iterations >= 1 && num_geom_iterations <= 20, "mvs.num_geom_iterations",
-          "in [1, 20]");
+  Require(num_geom_iterations >= 0 && num_geom_iterations <= 20, "mvs.num_geom_iterations",
+          "in [0, 20]");
   Require(num_scales >= 1 && num_scales <= 4, "mvs.num_scales", "in [1, 4]");
   Require(num_source_views >= 1 && num_source_views <= 32, "mvs.num_source_views", "in [1, 32]");
   Require(num_best_views >= 1 && num_best_views <= num_source_views, "mvs.num_best_views",

@@ -528,21 +528,40 @@ int CountValid(const FloatMap& depth) {
       std::count_if(depth.data.begin(), depth.data.end(), [](float d) { return d > 0; }));
 }
 
+PixelBox BoxOf(const cv::Rect& r) { return {r.x, r.y, r.x + r.width, r.y + r.height}; }
+
+// `box` widened by `margin` of its size on every side, clipped to the camera.
+PixelBox Widened(const PixelBox& box, double margin, const Camera& camera) {
+  const double mx = margin * (box.x1 - box.x0), my = margin * (box.y1 - box.y0);
+  return {std::clamp(static_cast<int>(std::floor(box.x0 - mx)), 0, camera.width),
+          std::clamp(static_cast<int>(std::floor(box.y0 - my)), 0, camera.height),
+          std::clamp(static_cast<int>(std::ceil(box.x1 + mx)), 0, camera.width),
+          std::clamp(static_cast<int>(std::ceil(box.y1 + my)), 0, camera.height)};
+}
+
+// The sparse hand points of the scene's 2D hand boxes (HandPointsFromBoxes).
+std::vector<uint64_t> SceneHandPoints(const DenseScene& scene) {
+  std::map<uint32_t, PixelBox> boxes;
+  for (const DenseView& view : scene.views)
+    if (view.roi && !view.roi->empty()) boxes[view.image_id] = BoxOf(*view.roi);
+  return HandPointsFromBoxes(scene.sparse, boxes);
+}
+
 // The region processed in a view (camera pixels): the whole image for roi = full; for roi = hand
-// the view's own box (DenseView::roi, widened by roi_margin), else the sparse-point hand box.
-PixelBox ViewRoi(const SparseModel& sparse, const DenseView& view, const MvsOptions& options) {
+// the view's own box (DenseView::roi), else the box of the hand points seen in the other views'
+// boxes (`hand_points`), widened by roi_margin; else the sparse-point hand box (ComputeHandRoi).
+PixelBox ViewRoi(const SparseModel& sparse, const DenseView& view, const MvsOptions& options,
+                 const std::vector<uint64_t>& hand_points) {
   const Camera& camera = sparse.cameras.at(sparse.images.at(view.image_id).camera_id);
   const PixelBox whole{0, 0, camera.width, camera.height};
   if (options.roi == MvsRoi::kFull) return whole;
   if (view.roi && !view.roi->empty()) {
-    const double mx = options.roi_margin * view.roi->width;
-    const double my = options.roi_margin * view.roi->height;
-    PixelBox box{static_cast<int>(std::floor(view.roi->x - mx)),
-                 static_cast<int>(std::floor(view.roi->y - my)),
-                 static_cast<int>(std::ceil(view.roi->x + view.roi->width + mx)),
-                 static_cast<int>(std::ceil(view.roi->y + view.roi->height + my))};
-    box.x0 = std::clamp(box.x0, 0, camera.width), box.x1 = std::clamp(box.x1, 0, camera.width);
-    box.y0 = std::clamp(box.y0, 0, camera.height), box.y1 = std::clamp(box.y1, 0, camera.height);
+    const PixelBox box = Widened(BoxOf(*view.roi), options.roi_margin, camera);
+    if (!box.empty()) return box;
+  }
+  const PixelBox from_points = HandBoxFromPoints(sparse, view.image_id, hand_points);
+  if (!from_points.empty()) {
+    const PixelBox box = Widened(from_points, options.roi_margin, camera);
     if (!box.empty()) return box;
   }
   return ComputeHandRoi(sparse, view.image_id, options.roi_margin);
@@ -673,7 +692,8 @@ class MvsRun {
         on_view_(on_view),
         cache_(scene, options, options.max_cached_views),
         maps_(load_photometric, options.max_cached_views, scene.views.size()),
-        states_(scene.views.size()) {
+        states_(scene.views.size()),
+        hand_points_(SceneHandPoints(scene)) {
     for (size_t v = 0; v < scene.views.size(); ++v) index_of_[scene.views[v].image_id] = v;
     summary_.views.resize(scene.views.size());
     summary_.fusion_input_type = options.geom_consistency ? "geometric" : "photometric";
@@ -723,7 +743,7 @@ class MvsRun {
     MvsViewStats& stats = summary_.views[v];
     ViewState& st = states_[v];
     const Camera& camera = CameraOf(v);
-    const PixelBox view_roi = ViewRoi(scene_.sparse, view, options_);
+    const PixelBox view_roi = ViewRoi(scene_.sparse, view, options_, hand_points_);
     const bool whole = view_roi.x0 == 0 && view_roi.y0 == 0 && view_roi.x1 == camera.width &&
                        view_roi.y1 == camera.height;
     st.range = ComputeDepthRange(scene_.sparse, view.image_id, options_.depth_range_margin,
@@ -882,7 +902,7 @@ class MvsRun {
       PatchMatcher matcher(ref, pyramid->cam_from_world, ctx, st.range, st.roi, options_, true);
       const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ 0xfeedull;
       const auto geom_start = std::chrono::steady_clock::now();
-      if (!ctx.empty()) {
+      if (!ctx.empty() && options_.num_geom_iterations > 0) {  // 0: the filter alone
         matcher.Initialise(&hyp, seed);
         for (int it = 0; it < options_.num_geom_iterations; ++it)
           stats.hypotheses_scored += matcher.Iterate(&hyp, it + 2, seed + it + 1);
@@ -912,6 +932,7 @@ class MvsRun {
   PyramidCache cache_;
   MapStore maps_;
   std::vector<ViewState> states_;
+  std::vector<uint64_t> hand_points_;  // sparse points inside the 2D hand boxes of two views
   std::map<uint32_t, size_t> index_of_;
   MvsSummary summary_;
 };

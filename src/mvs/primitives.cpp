@@ -222,6 +222,47 @@ PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double marg
   return box.empty() ? whole : box;
 }
 
+std::vector<uint64_t> HandPointsFromBoxes(const SparseModel& model,
+                                          const std::map<uint32_t, PixelBox>& boxes) {
+  std::unordered_map<uint64_t, int> inside;  // point id -> boxes it is observed in
+  for (const auto& [image_id, box] : boxes) {
+    const auto it = model.images.find(image_id);
+    if (it == model.images.end() || box.empty()) continue;
+    const Image& image = it->second;
+    for (size_t k = 0; k < image.points2d.size() && k < image.point3d_ids.size(); ++k) {
+      const Eigen::Vector2d& p = image.points2d[k];
+      if (image.point3d_ids[k] != kNoPoint3D && p.x() >= box.x0 && p.x() < box.x1 &&
+          p.y() >= box.y0 && p.y() < box.y1)
+        ++inside[image.point3d_ids[k]];
+    }
+  }
+  std::vector<uint64_t> out;
+  for (const auto& [id, n] : inside)
+    if (n >= 2 && model.points.count(id)) out.push_back(id);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+PixelBox HandBoxFromPoints(const SparseModel& model, uint32_t image_id,
+                           const std::vector<uint64_t>& hand_points) {
+  const Image& image = model.images.at(image_id);
+  const Camera& camera = model.cameras.at(image.camera_id);
+  const Rigid3d pose = CamFromWorld(image);
+  std::vector<double> xs, ys;
+  for (uint64_t id : hand_points) {
+    Eigen::Vector2d px;
+    if (!ProjectWorldPoint(camera, pose, model.points.at(id).xyz, &px)) continue;
+    if (px.x() < 0 || px.y() < 0 || px.x() >= camera.width || px.y() >= camera.height) continue;
+    xs.push_back(px.x());
+    ys.push_back(px.y());
+  }
+  if (xs.size() < kMinHandBoxPoints) return {};
+  return {static_cast<int>(std::floor(Percentile(xs, 0.02))),
+          static_cast<int>(std::floor(Percentile(ys, 0.02))),
+          static_cast<int>(std::ceil(Percentile(xs, 0.98))),
+          static_cast<int>(std::ceil(Percentile(ys, 0.98)))};
+}
+
 double ForwardBackwardError(const PosedView& ref, const PosedView& src, const FloatMap& src_depth,
                             int col, int row, double depth, double* src_rel_depth_diff) {
   const Eigen::Vector3d ray = CameraRayFromImage(ref.camera, {col + 0.5, row + 0.5});

@@ -275,5 +275,25 @@ TEST(SpeckleFilter, SmallSegmentsGoLargeOnesStay) {
   EXPECT_EQ(RemoveSmallSegments(16, 0.01, &d, nullptr), 0);
 }
 
+// Two views' hand boxes give the hand's sparse points; a third view without a box gets the box
+// of their projections, inside its image and around where the boxed region projects.
+TEST(HandBoxes, ViewWithoutABoxGetsOneFromTheOthers) {
+  test::Surface plane;
+  const auto s = test::MakeScene(plane, 3, 10);  // 160 x 120, image ids 1..3
+  const std::map<uint32_t, PixelBox> boxes = {{2, {60, 40, 100, 80}}, {3, {60, 40, 100, 80}}};
+  const std::vector<uint64_t> hand = HandPointsFromBoxes(s.scene.sparse, boxes);
+  ASSERT_GE(hand.size(), kMinHandBoxPoints);
+  EXPECT_LT(hand.size(), s.scene.sparse.points.size() / 2);
+  const PixelBox box = HandBoxFromPoints(s.scene.sparse, 1, hand);
+  ASSERT_FALSE(box.empty());
+  EXPECT_GT(box.area(), 20 * 20);
+  EXPECT_LT(box.area(), 60 * 60);
+  EXPECT_GE(box.x0, 30);
+  EXPECT_LE(box.x1, 130);
+  // One box is not enough: a point must lie in the boxes of two views.
+  EXPECT_TRUE(HandPointsFromBoxes(s.scene.sparse, {{2, {60, 40, 100, 80}}}).empty());
+  EXPECT_TRUE(HandBoxFromPoints(s.scene.sparse, 1, {}).empty());
+}
+
 }  // namespace
 }  // namespace handrig

@@ -31,7 +31,8 @@
 // Region of interest: with options.roi = hand, only DenseView::roi (widened by roi_margin) is
 // processed, and the depth range comes from the sparse points projecting into it; pixels outside
 // get depth 0. Fill DenseView::roi from the 2D hand boxes (undistorted pixels of the full-size
-// image); views without a box fall back to ComputeHandRoi.
+// image); a view without a box gets the box of the sparse points seen inside the boxes of two
+// other views (HandPointsFromBoxes, HandBoxFromPoints), else ComputeHandRoi.
 //
 // Speed: the window sampling runs in an AVX2 + FMA kernel when the CPU has them (runtime check,
 // scalar fallback), parallel over the rows of each checkerboard colour (core/threads.h).
@@ -66,7 +67,7 @@ struct MvsOptions {
   int window_step = 2;            // sample every window_step-th pixel of the window (1 or 2)
   int num_iterations = 3;         // propagation + refinement sweeps at the coarsest scale
   int num_refine_iterations = 2;  // sweeps at each finer scale (from the upsampled result)
-  int num_geom_iterations = 2;    // sweeps of the geometric-consistency pass
+  int num_geom_iterations = 2;    // sweeps of the geometric-consistency pass (0: its filter only)
   int num_scales = 2;             // coarse-to-fine levels, each half the size of the next
   int num_source_views = 5;       // source views selected per reference view
   int num_best_views = 3;         // multi-view cost = mean of the best K source costs
@@ -98,7 +99,8 @@ struct MvsOptions {
   int filter_min_segment_px = 0;
   double filter_segment_max_rel_diff = 0.005;
   // hand: each view's DenseView::roi (the 2D hand box, e.g. from the keypoints stage) widened by
-  // roi_margin; a view without one gets the box around the sparse points above the table plane
+  // roi_margin; a view without one gets the box of the hand's sparse points (those inside the
+  // boxes of two other views), else the box around the sparse points above the table plane
   // (ComputeHandRoi), which on skin (few SIFT points) often misses the hand or is the whole image.
   // The cost per view is proportional to the ROI's area. full: the whole image. The mvs stage
   // fills DenseView::roi from keypoints/2d.json, so hand is the default.
@@ -124,7 +126,8 @@ struct DenseView {
   // The hand's box in this view, undistorted pixels of the camera (the full-size image, before
   // max_image_size), e.g. from the keypoints stage's 2D hand boxes. Used with roi = hand, widened
   // by roi_margin of its size per side and clipped to the image; when absent (or empty after
-  // clipping), roi = hand falls back to ComputeHandRoi on the sparse points.
+  // clipping), roi = hand falls back to the hand points of the other views' boxes, then to
+  // ComputeHandRoi on the sparse points.
   std::optional<cv::Rect> roi = std::nullopt;
 };
 

@@ -6,6 +6,7 @@
 // {X : n · X + d = 0} with unit normal n facing the camera, so d = -n · X > 0 for its points.
 #include <Eigen/Core>
 #include <cstdint>
+#include <map>
 #include <vector>
 
 #include "handrig/geometry/camera.h"
@@ -79,6 +80,17 @@ DepthRange ComputeDepthRange(const SparseModel& model, uint32_t image_id, double
 // clipped to the image. Falls back to the whole image with fewer than 30 points, no dominant
 // plane (under a quarter of the points) or fewer than 10 hand points.
 PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double margin);
+
+// Hand boxes for the views the 2D detector missed, from the views it did not: the sparse points
+// observed inside the boxes of at least two views are hand points (`boxes`: image id -> box, camera
+// pixels); HandBoxFromPoints projects them into another view and returns the box of the
+// projections (percentiles 2..98), or an empty box when fewer than kMinHandBoxPoints project into
+// the image.
+inline constexpr size_t kMinHandBoxPoints = 10;
+std::vector<uint64_t> HandPointsFromBoxes(const SparseModel& model,
+                                          const std::map<uint32_t, PixelBox>& boxes);
+PixelBox HandBoxFromPoints(const SparseModel& model, uint32_t image_id,
+                           const std::vector<uint64_t>& hand_points);
 
 // A camera with its pose, for map-level operations.
 struct PosedView {

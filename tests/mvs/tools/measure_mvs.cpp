@@ -19,6 +19,9 @@
 #include "handrig/core/threads.h"
 #include "handrig/eval/alignment.h"
 #include "handrig/eval/depth_metrics.h"
+#include "handrig/eval/surface_metrics.h"
+#include "handrig/geometry/mesh_distance.h"
+#include "handrig/io/ply.h"
 #include "handrig/mvs/dense_io.h"
 #include "handrig/mvs/patch_match.h"
 
@@ -96,6 +99,22 @@ int main(int argc, char** argv) {
   DenseScene scene = LoadDenseScene(dense);
   const SparseModel gt = ReadSparseModel(gt_dir);
   const Alignment al = AlignToGroundTruth(scene.sparse, gt);
+  if (getenv("MVS_FUSED")) {  // MVS_FUSED=fused.ply: eval's fused metric, hand regions 5, 10 mm
+    const PointCloud cloud = ReadPlyPointCloud(getenv("MVS_FUSED"));
+    std::vector<Eigen::Vector3d> points;
+    for (const auto& p : cloud.positions) points.push_back(al.gt_from_rec.Apply(p.cast<double>()));
+    const TriangleMesh mesh = ReadPlyMesh(gt_dir / "hand_mesh.ply");
+    const MeshDistance surface(mesh.vertices, mesh.faces);
+    for (double near : {0.005, 0.010}) {
+      const CloudComparison c = CompareCloudToMesh(points, surface, near);
+      std::printf(
+          "fused: %zu points, %zu within %.0f mm of the GT hand: mean %.3f mm median %.3f mm "
+          "p95 %.2f mm, within 1 mm %.3f, farther than 2 mm %.4f\n",
+          c.num_points, c.num_near, near * 1e3, c.distance_m.mean * 1e3,
+          c.distance_m.median * 1e3, c.distance_m.p95 * 1e3, c.within_1mm, 1 - c.within_2mm);
+    }
+    return 0;
+  }
   std::map<std::string, uint32_t> gt_of;
   for (const ImagePair& p : MatchImagesByStem(scene.sparse, gt))
     gt_of[scene.sparse.images.at(p.rec_image_id).name] = p.gt_image_id;
