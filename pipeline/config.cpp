@@ -27,6 +27,7 @@ void VisitSections(C& config, Visit&& visit) {
   visit("mesh", config.mesh);
   visit("skeleton", config.skeleton);
   visit("skin", config.skin);
+  visit("texture", config.texture);
   visit("export", config.export_);
 }
 

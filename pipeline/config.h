@@ -19,6 +19,7 @@
 #include "handrig/rig/skin.h"
 #include "handrig/segment/segment.h"
 #include "handrig/sfm/global_mapper.h"
+#include "handrig/texture/texture.h"
 
 namespace handrig {
 
@@ -49,6 +50,7 @@ struct Config {
   MeshOptions mesh;
   SkeletonOptions skeleton;
   SkinOptions skin;
+  TextureOptions texture;
   ExportOptions export_;  // section "export" (a C++ keyword)
   FusionOptions fusion;
 

@@ -1,11 +1,14 @@
 #include "pipeline/hand_scene.h"
 
+#include <fmt/format.h>
+
 #include "handrig/core/error.h"
 
 namespace handrig {
 
 GltfScene MakeHandScene(const Skeleton& world_skeleton, const TriangleMesh& world_mesh,
-                        const SkinWeights& weights, const HandSceneInfo& info) {
+                        const SkinWeights& weights, const HandSceneInfo& info,
+                        const HandTexture& texture) {
   HandFrame frame = ComputeHandFrame(world_skeleton, ScaleSource::kMetric, 1);
   frame.scale = info.metres_per_unit;
   const Skeleton s = TransformSkeleton(world_skeleton, frame);
@@ -26,6 +29,15 @@ GltfScene MakeHandScene(const Skeleton& world_skeleton, const TriangleMesh& worl
   scene.mesh.faces = m.faces;
   scene.mesh.joints = weights.joints;
   scene.mesh.weights = weights.weights;
+  if (!texture.atlas.empty()) {
+    if (texture.corner_uvs.size() != 3 * world_mesh.faces.size())
+      throw Error("texture/uv.bin does not match mesh/hand.ply",
+                  fmt::format("{} corner UVs for {} faces", texture.corner_uvs.size(),
+                              world_mesh.faces.size()),
+                  "re-run the texture stage: handrig run-pipeline -w WS --from texture");
+    scene.mesh.corner_uvs = texture.corner_uvs;
+    scene.base_color = texture.atlas;
+  }
   for (int j = 0; j < kNumRigJoints; ++j) {
     const JointLimits& l = s.limits[j];
     scene.joints.push_back(

@@ -3,7 +3,9 @@
 // metres, Y up, wrist at the origin, fingers +Y, palm toward +Z), the skin, the joint nodes with
 // their confidence and limits, and the `fist` and `spread` animations. Used by the export stage
 // and by the tests that feed Blender and the glTF-Validator.
+#include <opencv2/core.hpp>
 #include <string>
+#include <vector>
 
 #include "handrig/gltf/export.h"
 #include "handrig/io/ply.h"
@@ -19,7 +21,15 @@ struct HandSceneInfo {
   double animation_seconds = 1;         // rest -> pose time
 };
 
+// The texture stage's outputs (texture/atlas.png, texture/uv.bin); empty: untextured.
+struct HandTexture {
+  cv::Mat atlas;                            // CV_8UC3 BGR
+  std::vector<Eigen::Vector2f> corner_uvs;  // 3 per mesh face (texture/texture.h convention)
+};
+
+// Throws Error when the texture's UVs do not match the mesh's faces.
 GltfScene MakeHandScene(const Skeleton& world_skeleton, const TriangleMesh& world_mesh,
-                        const SkinWeights& weights, const HandSceneInfo& info);
+                        const SkinWeights& weights, const HandSceneInfo& info,
+                        const HandTexture& texture = {});
 
 }  // namespace handrig

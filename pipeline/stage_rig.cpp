@@ -1,4 +1,6 @@
 // The rig stages: the skeleton inside the mesh, bone-heat skin weights, and the glb export.
+#include <opencv2/imgcodecs.hpp>
+
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
@@ -6,6 +8,7 @@
 #include "handrig/io/ply.h"
 #include "handrig/rig/skeleton.h"
 #include "handrig/rig/skin.h"
+#include "handrig/texture/texture.h"
 #include "pipeline/hand_scene.h"
 #include "pipeline/stages.h"
 
@@ -83,7 +86,13 @@ StageResult RunExportStage(StageContext& ctx) {
   info.scale_source = joints.at("scale_source").get<std::string>();
   info.config_fingerprint = ctx.fingerprint;
   info.animation_seconds = options.animation_seconds;
-  const GltfScene scene = MakeHandScene(skeleton, mesh, weights, info);
+  HandTexture texture;
+  texture.atlas = cv::imread(ctx.In("texture/atlas.png").string(), cv::IMREAD_COLOR);
+  if (texture.atlas.empty())
+    throw Error("export: cannot read texture/atlas.png", "missing or not a PNG image",
+                "re-run the texture stage: handrig run-pipeline -w WS --from texture");
+  texture.corner_uvs = ParseCornerUvs(ReadFile(ctx.In("texture/uv.bin")));
+  const GltfScene scene = MakeHandScene(skeleton, mesh, weights, info, texture);
 
   const std::string glb = WriteGlb(scene);
   WriteFileAtomic(ctx.Out("out/hand.glb"), glb);
@@ -91,6 +100,10 @@ StageResult RunExportStage(StageContext& ctx) {
     const ObjFiles obj = WriteObj(scene, "hand.mtl", "hand_atlas.png");
     WriteFileAtomic(ctx.Out("out/hand.obj"), obj.obj);
     WriteFileAtomic(ctx.Out("out/hand.mtl"), obj.mtl);
+    std::vector<uchar> png;
+    if (!cv::imencode(".png", texture.atlas, png))
+      throw Error("export: the atlas could not be encoded as PNG");
+    WriteFileAtomic(ctx.Out("out/hand_atlas.png"), std::string(png.begin(), png.end()));
   }
   StageResult result;
   result.summary = {{"glb_bytes", glb.size()},

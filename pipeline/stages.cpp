@@ -79,9 +79,12 @@ const StageTable& PipelineStages() {
       {"mesh", 1, {"undistort", "segment"}, {"mesh"}, RunMeshStage},
       {"skeleton", 1, {"mesh", "keypoints3d"}, {"rig/skeleton.json"}, RunSkeletonStage},
       {"skin", 1, {"mesh", "skeleton"}, {"rig/weights.bin"}, RunSkinStage},
-      {"texture", 1, {"mesh", "undistort", "segment"}, {"texture"}, {}},
-      // Vertex colours until the texture stage exists; then it becomes an input.
-      {"export", 1, {"keypoints3d", "mesh", "skeleton", "skin"}, {"out"}, RunExportStage},
+      {"texture", 1, {"mesh", "undistort", "segment"}, {"texture"}, RunTextureStage},
+      {"export",
+       2,
+       {"keypoints3d", "mesh", "skeleton", "skin", "texture"},
+       {"out"},
+       RunExportStage},
   });
   return stages;
 }

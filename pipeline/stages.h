@@ -75,6 +75,7 @@ StageResult RunSegmentStage(StageContext& ctx);
 StageResult RunMeshStage(StageContext& ctx);
 StageResult RunSkeletonStage(StageContext& ctx);
 StageResult RunSkinStage(StageContext& ctx);
+StageResult RunTextureStage(StageContext& ctx);
 StageResult RunExportStage(StageContext& ctx);
 StageResult RunFusionStage(StageContext& ctx);
 

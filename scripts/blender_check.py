@@ -7,8 +7,13 @@ each bone's head->tail within 10 degrees of the joint->child direction; one mesh
 group per deforming bone and every vertex weighted; rotating the index proximal bone 60 degrees
 about its X axis moves the index fingertip vertices by more than 30 % of the finger length while
 thumb, pinky and wrist vertices move less than 1 mm; playing `fist` moves no vertex farther than
-the hand length; `fist` and `spread` actions exist. Prints one line per check; exit code 1 when
-any check fails (Blender 3.4, Debian; default import options).
+the hand length; `fist` and `spread` actions exist; when the mesh has UVs (TEXCOORD_0), its
+material's base colour comes from an image texture of non-zero size (issue 8). Prints one line
+per check; exit code 1 when any check fails (Blender 3.4, Debian; default import options).
+
+    blender -b ... --python scripts/blender_check.py -- out/hand.glb render.png
+
+also renders the imported hand (rest pose, Cycles on the CPU, back of the hand) to render.png.
 """
 import math
 import sys
@@ -168,13 +173,75 @@ def main(path):
     check(closed > 0.005, f"fist moves the fingers (median vertex move up to {1e3 * closed:.1f} mm)")
     check(worst < hand_length,
           f"fist: no vertex moves farther than the hand length (max {1e3 * worst:.1f} mm)")
+    arm.animation_data.action = None
+    for pb in arm.pose.bones:
+        pb.matrix_basis = Matrix.Identity(4)
+    bpy.context.view_layer.update()
+
+
+def check_texture(mesh):
+    if not mesh.data.uv_layers:
+        print("info: untextured mesh (no TEXCOORD_0): no texture check")
+        return
+    images = []
+    for slot in mesh.material_slots:
+        mat = slot.material
+        if mat is None or not mat.use_nodes:
+            continue
+        for node in mat.node_tree.nodes:
+            if node.type != "BSDF_PRINCIPLED":
+                continue
+            for link in node.inputs["Base Color"].links:
+                if link.from_node.type == "TEX_IMAGE" and link.from_node.image is not None:
+                    images.append(link.from_node.image)
+    size = tuple(images[0].size) if images else (0, 0)
+    check(bool(images) and size[0] > 0 and size[1] > 0,
+          f"the material's base colour is an image texture ({len(images)} image(s), {size[0]}x{size[1]})")
+
+
+def render(path, mesh):
+    """Cycles (CPU) render of the rest pose from the back of the hand (glTF +Z palm -> Blender -Y)."""
+    from mathutils import Vector
+    deps = bpy.context.evaluated_depsgraph_get()
+    ev = mesh.evaluated_get(deps)
+    pts = [ev.matrix_world @ v.co for v in ev.data.vertices]
+    lo = Vector([min(p[i] for p in pts) for i in range(3)])
+    hi = Vector([max(p[i] for p in pts) for i in range(3)])
+    centre, size = (lo + hi) / 2, max(hi - lo)
+    scene = bpy.context.scene
+    cam = bpy.data.objects.new("render_camera", bpy.data.cameras.new("render_camera"))
+    scene.collection.objects.link(cam)
+    cam.location = centre + Vector((0, 2.2 * size, 0.3 * size))
+    cam.rotation_euler = (centre - cam.location).to_track_quat("-Z", "Z").to_euler()
+    scene.camera = cam
+    sun = bpy.data.objects.new("render_sun", bpy.data.lights.new("render_sun", "SUN"))
+    sun.data.energy = 3
+    sun.rotation_euler = (cam.location - centre).to_track_quat("Z", "Y").to_euler()
+    scene.collection.objects.link(sun)
+    if scene.world is None:
+        scene.world = bpy.data.worlds.new("world")
+    scene.world.color = (0.4, 0.4, 0.4)
+    scene.render.engine = "CYCLES"
+    scene.cycles.device = "CPU"
+    scene.cycles.samples = 32
+    scene.cycles.use_denoising = False  # Debian's Blender has no OpenImageDenoiser
+    scene.render.resolution_x = scene.render.resolution_y = 512
+    scene.render.filepath = path
+    bpy.ops.render.render(write_still=True)
+    import os
+    check(os.path.exists(path) and os.path.getsize(path) > 0, f"rendered {path}")
 
 
 if __name__ == "__main__":
     args = sys.argv[sys.argv.index("--") + 1:] if "--" in sys.argv else []
-    if len(args) != 1:
-        print("usage: blender -b --python scripts/blender_check.py -- FILE.glb")
+    if len(args) not in (1, 2):
+        print("usage: blender -b --python scripts/blender_check.py -- FILE.glb [RENDER.png]")
         sys.exit(2)
     main(args[0])
+    meshes = [o for o in bpy.data.objects if o.type == "MESH"]
+    if len(meshes) == 1:
+        check_texture(meshes[0])
+        if len(args) == 2:
+            render(args[1], meshes[0])
     print(f"blender_check: {len(failures)} failed" if failures else "blender_check: all passed")
     sys.exit(1 if failures else 0)
