@@ -142,7 +142,21 @@ StageResult RunSegmentStage(StageContext& ctx) {
 StageResult RunMeshStage(StageContext& ctx) {
   const SparseModel model = ReadSparseModel(ctx.In("dense/sparse"));
   std::vector<Eigen::Vector3d> centres;
-  for (const Image* image : ImagesInFileOrder(model)) centres.push_back(image->CameraCenter());
+  std::vector<MeshView> views;
+  for (const Image* image : ImagesInFileOrder(model)) {
+    centres.push_back(image->CameraCenter());
+    // The segment stage's hand masks, for carving (a view without a mask does not carve).
+    const auto png =
+        ctx.In("segment/masks") / std::filesystem::path(image->name).replace_extension(".png");
+    if (!std::filesystem::exists(png)) continue;
+    cv::Mat mask = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+    if (mask.empty())
+      throw Error("cannot read the hand mask " + png.string(), "OpenCV could not decode it",
+                  "re-run the segment stage");
+    views.push_back({model.cameras.at(image->camera_id),
+                     {image->cam_from_world_rotation, image->cam_from_world_translation},
+                     std::move(mask)});
+  }
   const nlohmann::json segment = ReadJson(ctx.In("segment/segment.json"));
   const PointCloud points = ReadPlyPointCloud(ctx.In("segment/hand_points.ply"));
   const auto visibility = ReadPointVisibility(ctx.In("segment/hand_points.ply.vis"));
@@ -153,6 +167,7 @@ StageResult RunMeshStage(StageContext& ctx) {
   input.metres_per_unit = segment.at("metres_per_unit").get<double>();
   for (const auto& plane : segment.at("planes"))
     input.support_planes.push_back(CutPlaneFromJson(plane));
+  input.views = std::move(views);
 
   MeshSummary summary;
   const TriangleMesh mesh = ReconstructHandMesh(input, ctx.config->mesh, &summary);

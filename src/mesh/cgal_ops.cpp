@@ -18,6 +18,8 @@
 #include <CGAL/make_surface_mesh.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <cmath>
 #include <iterator>
 #include <map>
 #include <utility>
@@ -92,12 +94,40 @@ TriangleMesh PoissonReconstruct(const std::vector<Eigen::Vector3d>& points,
   if (!function.compute_implicit_function())
     throw Error("mesh: Poisson reconstruction failed", "CGAL's linear solver did not converge",
                 "check that the hand points have consistent normals");
-  const Point inner = function.get_inner_point();
+  // The meshed function: Poisson's (negative inside) limited by the bound.
+  auto value = [&function, &params](const Point& p) -> double {
+    const double f = function(p);
+    if (!params.bound) return f;
+    return std::max(f, params.bound(Eigen::Vector3d(p.x(), p.y(), p.z())));
+  };
+  Point inner = function.get_inner_point();
+  if (params.bound && !(value(inner) < 0)) {
+    // Poisson's inner point was carved away: the deepest of the points pushed inward.
+    double best = 0;
+    for (size_t i = 0; i < points.size(); i += std::max<size_t>(1, points.size() / 2000)) {
+      const Eigen::Vector3d q = points[i] - 2 * params.spacing * normals[i];
+      const Point c(q.x(), q.y(), q.z());
+      const double v = value(c);
+      if (v < best) {
+        best = v;
+        inner = c;
+      }
+    }
+    if (!(best < 0))
+      throw Error("mesh: no point is inside both the Poisson surface and the hand masks",
+                  "the masks and the points disagree everywhere",
+                  "check segment/masks, or set mesh.carve_min_views=0");
+  }
+  // A sphere around the inner point that holds all the points (and their surface).
+  double radius2 = 0;
+  for (const auto& p : points)
+    radius2 =
+        std::max(radius2, (p - Eigen::Vector3d(inner.x(), inner.y(), inner.z())).squaredNorm());
   const K::Sphere_3 bsphere = function.bounding_sphere();
-  const double radius = std::sqrt(bsphere.squared_radius());
-  const double sphere_radius = 5.0 * radius;
+  const double sphere_radius = params.bound ? 1.2 * std::sqrt(radius2) + 10 * params.spacing
+                                            : 5.0 * std::sqrt(bsphere.squared_radius());
   const double dichotomy_error = params.distance * params.spacing / 1000.0;
-  const Surface surface(function, K::Sphere_3(inner, sphere_radius * sphere_radius),
+  const Surface surface(value, K::Sphere_3(inner, sphere_radius * sphere_radius),
                         dichotomy_error / sphere_radius);
   const CGAL::Surface_mesh_default_criteria_3<Tr> criteria(
       params.angle_deg, params.radius * params.spacing, params.distance * params.spacing);

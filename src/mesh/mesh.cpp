@@ -8,10 +8,12 @@
 #include <chrono>
 #include <cmath>
 #include <map>
+#include <optional>
 #include <unordered_map>
 
 #include "cgal_ops.h"
 #include "handrig/core/error.h"
+#include "mask_hull.h"
 
 namespace handrig {
 namespace {
@@ -105,11 +107,13 @@ bool InsideConvex(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2
   return true;
 }
 
-// Points on the cut plane inside the hull of the samples next to it, normals out of the hand.
-size_t AddCapPoints(const CutPlane& cut, double spacing, Samples* s) {
+// Points on the cut plane, moved `beyond` proximally, inside the hull of the samples next to the
+// cut, normals out of the hand: Poisson closes the wrist just beyond the cut, and the bound cuts
+// it flat at the plane.
+size_t AddCapPoints(const CutPlane& cut, double spacing, double beyond, Samples* s) {
   const Eigen::Vector3d n = cut.normal.normalized();
   const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
-  const Eigen::Vector3d origin = n * cut.offset;
+  const Eigen::Vector3d origin = n * (cut.offset - beyond);
   std::vector<Eigen::Vector2d> near;
   for (const auto& p : s->points) {
     const double d = n.dot(p) - cut.offset;
@@ -211,6 +215,75 @@ void ComputeVertexNormals(TriangleMesh* m) {
 
 void FlipFaces(TriangleMesh* m) {
   for (auto& f : m->faces) std::swap(f[1], f[2]);
+}
+
+// "Is there a sample within r of p?" on a hash grid of cell r.
+class NearSamples {
+ public:
+  NearSamples(const std::vector<Eigen::Vector3d>& points, double r) : r_(r), points_(points) {
+    for (size_t i = 0; i < points.size(); ++i) cells_[Key(Cell(points[i]))].push_back(i);
+  }
+  bool Any(const Eigen::Vector3d& p) const {
+    const Eigen::Vector3i c = Cell(p);
+    for (int dx = -1; dx <= 1; ++dx)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dz = -1; dz <= 1; ++dz) {
+          const auto it = cells_.find(Key(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == cells_.end()) continue;
+          for (size_t i : it->second)
+            if ((points_[i] - p).squaredNorm() <= r_ * r_) return true;
+        }
+    return false;
+  }
+
+ private:
+  Eigen::Vector3i Cell(const Eigen::Vector3d& p) const {
+    return (p / r_).array().floor().cast<int>();
+  }
+  static int64_t Key(const Eigen::Vector3i& c) {
+    return (static_cast<int64_t>(c.x() & 0x1FFFFF) << 42) |
+           (static_cast<int64_t>(c.y() & 0x1FFFFF) << 21) | (c.z() & 0x1FFFFF);
+  }
+  double r_;
+  const std::vector<Eigen::Vector3d>& points_;
+  std::unordered_map<int64_t, std::vector<size_t>> cells_;
+};
+
+// Signed distance (> 0 outside) to the region the hand may occupy: in front of the support planes,
+// distal of the wrist cut, inside the mask hull (by more than the margin) and inside a box around
+// the samples (so that the surface never reaches the mesher's bounding sphere).
+struct HandBound {
+  std::vector<CutPlane> planes;  // normal into the allowed side
+  const mesh_internal::MaskHull* hull = nullptr;
+  double hull_margin = 0;
+  // Where a point was seen the points decide, not the masks: a mask error (a finger missed in
+  // two views) must not punch a tunnel through observed surface. The masks carve the space
+  // that no point supports (the unseen palm's Poisson bulge, webs between fingers).
+  const NearSamples* seen = nullptr;
+  Eigen::AlignedBox3d box;
+
+  double operator()(const Eigen::Vector3d& p) const {
+    double d = (box.min() - p).cwiseMax(p - box.max()).maxCoeff();
+    for (const CutPlane& c : planes) d = std::max(d, c.offset - c.normal.dot(p));
+    if (hull && d <= 0) {
+      const double h = hull->SignedDistance(p) - hull_margin;
+      if (h > d && !(seen && seen->Any(p))) d = h;
+    }
+    return d;
+  }
+};
+
+// Drops the samples outside the mask hull (MVS outliers off the hand's silhouettes).
+size_t RemoveCarvedSamples(const mesh_internal::MaskHull& hull, double margin, Samples* s) {
+  Samples kept;
+  for (size_t i = 0; i < s->points.size(); ++i) {
+    if (hull.SignedDistance(s->points[i]) > margin) continue;
+    kept.points.push_back(s->points[i]);
+    kept.normals.push_back(s->normals[i]);
+  }
+  const size_t removed = s->points.size() - kept.points.size();
+  *s = std::move(kept);
+  return removed;
 }
 
 }  // namespace
@@ -317,6 +390,15 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   summary.flipped_normals = OrientNormalsTowardCameras(in, &normals);
   const double spacing = options.sample_spacing_mm * mm;
   Samples samples = VoxelAverage(pts, normals, spacing);
+  HandBound bound;
+  std::optional<mesh_internal::MaskHull> hull;
+  if (options.carve_min_views > 0 && !in.views.empty()) {
+    hull.emplace(in.views, options.carve_min_views);
+    summary.carve_views = hull->num_views();
+    bound.hull = &*hull;
+    bound.hull_margin = options.carve_margin_mm * mm;
+    summary.carved_samples = RemoveCarvedSamples(*hull, bound.hull_margin, &samples);
+  }
   if (in.wrist_cut) {
     // Samples beyond the cut would bulge the Poisson surface past the cap.
     Samples kept;
@@ -326,44 +408,73 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
         kept.normals.push_back(samples.normals[i]);
       }
     samples = std::move(kept);
-    summary.cap_points = AddCapPoints(*in.wrist_cut, spacing, &samples);
+    summary.cap_points = AddCapPoints(*in.wrist_cut, spacing, 2 * spacing, &samples);
+    bound.planes.push_back(*in.wrist_cut);
   }
+  for (const CutPlane& plane : in.support_planes) bound.planes.push_back(plane);
+  summary.support_clips = static_cast<int>(in.support_planes.size());
   summary.poisson_points = samples.points.size();
+  if (samples.points.size() < static_cast<size_t>(options.min_points) / 4)
+    throw Error("mesh: too few hand samples left (" + std::to_string(samples.points.size()) + ")",
+                std::to_string(summary.carved_samples) + " were outside the hand masks",
+                "check segment/masks, or set mesh.carve_min_views=0");
+  std::optional<NearSamples> seen;
+  if (hull) {
+    seen.emplace(samples.points, 2 * spacing);
+    bound.seen = &*seen;
+  }
+  for (const auto& p : samples.points) bound.box.extend(p);
+  bound.box.min().array() -= 10 * spacing;
+  bound.box.max().array() += 10 * spacing;
 
   auto t = Clock::now();
-  TriangleMesh mesh = mesh_internal::PoissonReconstruct(
-      samples.points, samples.normals,
-      {spacing, options.poisson_angle_deg, options.poisson_radius, options.poisson_distance});
+  mesh_internal::PoissonParams params{
+      spacing, options.poisson_angle_deg, options.poisson_radius, options.poisson_distance, {}};
+  params.bound = bound;
+  TriangleMesh mesh = mesh_internal::PoissonReconstruct(samples.points, samples.normals, params);
   summary.seconds_poisson = Seconds(t);
   summary.raw_faces = mesh.faces.size();
-  spdlog::info("mesh: Poisson on {} samples ({} cap) -> {} faces, {:.1f} s", summary.poisson_points,
-               summary.cap_points, summary.raw_faces, summary.seconds_poisson);
+  spdlog::info("mesh: Poisson on {} samples ({} cap, {} carved by {} masks) -> {} faces, {:.1f} s",
+               summary.poisson_points, summary.cap_points, summary.carved_samples,
+               summary.carve_views, summary.raw_faces, summary.seconds_poisson);
 
   t = Clock::now();
   const auto repair = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
   summary.raw_components = repair.components;
   summary.holes_filled = repair.holes_filled;
   summary.holes_left = repair.holes_left;
+  // Filling one hole can leave a non-manifold vertex next to another: repair until closed.
+  for (int pass = 0; pass < 2 && !AnalyseMesh(mesh).watertight; ++pass) {
+    const auto again = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
+    summary.holes_filled += again.holes_filled;
+    summary.holes_left = again.holes_left;
+  }
   if (options.smooth_iterations > 0)
     TaubinSmooth(&mesh, options.smooth_iterations, options.smooth_lambda, options.smooth_mu);
+  // Smoothing moves the flat cuts a little past their planes: back onto them.
+  for (auto& v : mesh.vertices)
+    for (const CutPlane& c : bound.planes) {
+      const double d = c.normal.dot(v.cast<double>()) - c.offset;
+      if (d < 0) v -= (d * c.normal).cast<float>();
+    }
+  const TriangleMesh undecimated = mesh;
+  const bool was_watertight = AnalyseMesh(undecimated).watertight;
   Decimate(&mesh, options.target_faces);
-  if (in.wrist_cut) mesh_internal::ClipWithPlane(&mesh, in.wrist_cut->normal, in.wrist_cut->offset);
-  for (const CutPlane& plane : in.support_planes) {
-    const bool crosses =
-        std::any_of(mesh.vertices.begin(), mesh.vertices.end(), [&](const auto& v) {
-          return plane.normal.dot(v.template cast<double>()) - plane.offset < 0;
-        });
-    if (!crosses) continue;
-    mesh_internal::ClipWithPlane(&mesh, plane.normal, plane.offset);
-    ++summary.support_clips;
-  }
   MeshStats stats = AnalyseMesh(mesh);
   if (!stats.watertight) {
-    // Decimation or clipping left defects: one more repair pass.
+    // Decimation left defects: one more repair pass.
     const auto again = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
     summary.holes_filled += again.holes_filled;
     summary.holes_left = again.holes_left;
     stats = AnalyseMesh(mesh);
+  }
+  if (!stats.watertight && was_watertight) {
+    // A closed mesh above the face target beats an open one at it.
+    mesh = undecimated;
+    stats = AnalyseMesh(mesh);
+    summary.holes_left = 0;
+    summary.warnings.push_back("decimation opened the mesh: kept it undecimated (" +
+                               std::to_string(stats.faces) + " faces)");
   }
   if (stats.volume < 0) {
     FlipFaces(&mesh);
@@ -395,6 +506,8 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"poisson_points", s.poisson_points},
           {"cap_points", s.cap_points},
           {"support_clips", s.support_clips},
+          {"carve_views", s.carve_views},
+          {"carved_samples", s.carved_samples},
           {"raw_faces", s.raw_faces},
           {"raw_components", s.raw_components},
           {"holes_filled", s.holes_filled},

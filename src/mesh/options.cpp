@@ -15,6 +15,9 @@ void MeshOptions::Describe(Fields& f) {
   f("smooth_mu", smooth_mu, "Taubin smoothing: inflate step (negative, |mu| > lambda)");
   f("target_faces", target_faces, "decimate to this many faces");
   f("min_points", min_points, "fewer hand points than this is a failure");
+  f("carve_min_views", carve_min_views,
+    "space outside the hand masks of this many views is not hand (0: no carving)");
+  f("carve_margin_mm", carve_margin_mm, "mask carving tolerance at the mask borders, mm");
 }
 
 void MeshOptions::Check() const {
@@ -32,6 +35,8 @@ void MeshOptions::Check() const {
           "in (-1, -smooth_lambda)");
   Require(target_faces >= 1000, "mesh.target_faces", ">= 1000");
   Require(min_points >= 100, "mesh.min_points", ">= 100");
+  Require(carve_min_views >= 0 && carve_min_views <= 16, "mesh.carve_min_views", "in [0, 16]");
+  Require(carve_margin_mm >= 0 && carve_margin_mm <= 20, "mesh.carve_margin_mm", "in [0, 20]");
 }
 
 }  // namespace handrig

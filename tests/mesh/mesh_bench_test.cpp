@@ -4,9 +4,12 @@
 
 #include <chrono>
 #include <cstdlib>
+#include <opencv2/imgcodecs.hpp>
 
 #include "../segment/hand_scene.h"
+#include "handrig/core/files.h"
 #include "handrig/geometry/mesh_distance.h"
+#include "handrig/io/colmap_model.h"
 #include "handrig/mesh/mesh.h"
 
 namespace handrig {
@@ -94,6 +97,63 @@ TEST(MeshBench, DISABLED_LargeCloudAndColmapPoissonMesher) {
   const double seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   Report("colmap poisson_mesher", ReadPlyMesh(dir + "/colmap.ply"), gt, cut, seconds);
+}
+
+// Re-meshes an existing workspace's segment outputs like the mesh stage does (for measuring a
+// mesh change when the workspace's upstream stages are stale for the current build):
+//   HANDRIG_MESH_WS=/tmp/ws HANDRIG_MESH_SET=carve_min_views=0 ./test_mesh
+//       --gtest_also_run_disabled_tests --gtest_filter=*Workspace*
+// writes WS/mesh/hand.ply (then `handrig eval -w WS --gt GT`).
+TEST(MeshBench, DISABLED_Workspace) {
+  const char* ws_env = std::getenv("HANDRIG_MESH_WS");
+  if (!ws_env) GTEST_SKIP() << "set HANDRIG_MESH_WS";
+  const std::filesystem::path ws(ws_env);
+  const SparseModel model = ReadSparseModel(ws / "dense/sparse");
+  std::vector<Eigen::Vector3d> centres;
+  std::vector<MeshView> views;
+  for (uint32_t id : model.image_order) {
+    const Image& image = model.images.at(id);
+    centres.push_back(image.CameraCenter());
+    const auto png =
+        ws / "segment/masks" / std::filesystem::path(image.name).replace_extension(".png");
+    cv::Mat mask = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+    if (mask.empty()) continue;
+    views.push_back({model.cameras.at(image.camera_id),
+                     {image.cam_from_world_rotation, image.cam_from_world_translation},
+                     mask});
+  }
+  const nlohmann::json segment = ReadJson(ws / "segment/segment.json");
+  const PointCloud points = ReadPlyPointCloud(ws / "segment/hand_points.ply");
+  const auto visibility = ReadPointVisibility(ws / "segment/hand_points.ply.vis");
+  auto plane = [](const nlohmann::json& j) {
+    return CutPlane{
+        {j["normal"][0].get<double>(), j["normal"][1].get<double>(), j["normal"][2].get<double>()},
+        j["offset"].get<double>()};
+  };
+  MeshInput input{points, visibility, centres, std::nullopt};
+  if (!segment["wrist_cut"].is_null()) input.wrist_cut = plane(segment["wrist_cut"]);
+  input.metres_per_unit = segment["metres_per_unit"].get<double>();
+  for (const auto& p : segment["planes"]) input.support_planes.push_back(plane(p));
+  input.views = views;
+  MeshOptions options;
+  if (const char* set = std::getenv("HANDRIG_MESH_SET")) {
+    std::string all(set);
+    for (size_t start = 0; start < all.size();) {
+      size_t end = all.find(',', start);
+      if (end == std::string::npos) end = all.size();
+      const std::string kv = all.substr(start, end - start);
+      const size_t eq = kv.find('=');
+      for (auto& f : FieldsOf(options))
+        if (f.name == kv.substr(0, eq)) f.set(kv.substr(eq + 1));
+      start = end + 1;
+    }
+  }
+  MeshSummary summary;
+  const auto t0 = std::chrono::steady_clock::now();
+  const TriangleMesh mesh = ReconstructHandMesh(input, options, &summary);
+  std::printf("%s\n%.1f s\n", ToJson(summary).dump().c_str(),
+              std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  WritePlyMesh(ws / "mesh/hand.ply", mesh);
 }
 
 }  // namespace

@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "../segment/hand_scene.h"
 #include "handrig/geometry/mesh_distance.h"
@@ -249,6 +251,72 @@ TEST(ReconstructHandMesh, PoissonFromAllRoundPointsMeetsTheIssueTargets) {
   const TriangleMesh mesh = ReconstructHandMesh(
       {c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, TestOptions(), &s);
   CheckHandMesh(c, mesh, s, 0.4, 1.2, 0.90);
+}
+
+// The GT hand masks of samples/hand24, one per camera of the scene.
+std::vector<MeshView> GtMaskViews(const test::HandScene& scene) {
+  std::vector<MeshView> views;
+  for (const auto& cam : scene.cameras) {
+    const auto png = test::Hand24Gt() / "masks" /
+                     std::filesystem::path(cam.name).replace_extension(".png").filename();
+    cv::Mat mask = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+    EXPECT_FALSE(mask.empty()) << png;
+    views.push_back({cam.camera, cam.cam_from_world, mask});
+  }
+  return views;
+}
+
+TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {
+  const HandCase c = MakeCase({});
+  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  MeshSummary plain, carved;
+  const TriangleMesh without = ReconstructHandMesh(input, TestOptions(), &plain);
+  input.views = GtMaskViews(c.scene);
+  const TriangleMesh with = ReconstructHandMesh(input, TestOptions(), &carved);
+  const Accuracy a = Compare(without, c.gt_cut), b = Compare(with, c.gt_cut);
+  const double gt_ml = AnalyseMesh(c.gt_cut).volume * 1e6;
+  std::printf(
+      "without masks: mean %.3f p95 %.3f mm, %.1f ml; with: mean %.3f p95 %.3f mm, %.1f "
+      "ml (GT %.1f ml), %d views, %zu samples carved\n",
+      a.mean_mm, a.p95_mm, plain.volume_ml, b.mean_mm, b.p95_mm, carved.volume_ml, gt_ml,
+      carved.carve_views, carved.carved_samples);
+  EXPECT_EQ(carved.carve_views, static_cast<int>(c.scene.cameras.size()));
+  // Measured (GT masks, visible points, carve_min_views 4): mean 1.10 -> 1.00 mm, p95 5.6 -> 5.0
+  // mm, volume 370 -> 362 ml against 327 ml. What the masks cannot bound is under the palm (no
+  // camera sees between the palm and the table): the volume still errs on the large side there.
+  EXPECT_LT(b.mean_mm, a.mean_mm);
+  EXPECT_LT(b.p95_mm, a.p95_mm);
+  EXPECT_LT(std::abs(carved.volume_ml - gt_ml), std::abs(plain.volume_ml - gt_ml));
+  EXPECT_GT(carved.volume_ml, gt_ml * 0.97);  // the masks did not carve into the hand
+  CheckHandMesh(c, with, carved, 1.3, 6.5, 0.75);
+}
+
+TEST(ReconstructHandMesh, OneBadMaskDoesNotCutAFingerOff) {
+  const HandCase c = MakeCase({});
+  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  input.views = GtMaskViews(c.scene);
+  // Erase the index finger (joints 5-8) from the first carve_min_views - 1 views that see its
+  // tip: that many bad masks are tolerated.
+  const auto& j = c.scene.joints;
+  int erased = 0;
+  for (MeshView& v : input.views) {
+    if (erased == MeshOptions{}.carve_min_views - 1) break;
+    Eigen::Vector2d tip, mcp;
+    if (!ProjectWorldPoint(v.camera, v.cam_from_world, j[8], &tip) ||
+        !ProjectWorldPoint(v.camera, v.cam_from_world, j[5], &mcp))
+      continue;
+    if (v.mask.at<uint8_t>(static_cast<int>(tip.y()), static_cast<int>(tip.x())) == 0) continue;
+    cv::line(v.mask, {static_cast<int>(tip.x()), static_cast<int>(tip.y())},
+             {static_cast<int>(mcp.x()), static_cast<int>(mcp.y())}, 0, 60);
+    ++erased;
+  }
+  EXPECT_EQ(erased, MeshOptions{}.carve_min_views - 1);
+  MeshSummary s;
+  const TriangleMesh mesh = ReconstructHandMesh(input, TestOptions(), &s);
+  const RayCaster rec(mesh.vertices, mesh.faces);
+  EXPECT_TRUE(Inside(rec, 0.5 * (j[6] + j[7]))) << "the index finger was carved away";
+  input.views[0].mask = cv::Mat(3, 3, CV_8UC1, cv::Scalar(255));  // not the camera's size
+  EXPECT_THROW(ReconstructHandMesh(input, TestOptions(), nullptr), Error);
 }
 
 }  // namespace

@@ -23,21 +23,29 @@
 //     visibility list; unchanged without visibility: MVS normals already face their camera);
 //  2. points averaged in voxels of sample_spacing_mm (position and normal) — also the Poisson
 //     spacing; ≥ 8 samples across a 15 mm finger needs sample_spacing_mm ≤ 1.9;
-//  3. with a wrist cut: a disc of points on the cut plane (the convex hull of the points next to
-//     it) with normals pointing out of the hand, so that Poisson closes the wrist flat;
-//  4. CGAL Poisson reconstruction (implicit function on a refined Delaunay triangulation, surface
-//     mesher with poisson_angle_deg / poisson_radius / poisson_distance);
-//  5. cleanup: the largest component only, non-manifold vertices split, holes of at most
+//  3. mask carving (with views and carve_min_views > 0): samples outside the mask hull go (MVS
+//     outliers off the silhouettes);
+//  4. with a wrist cut: a disc of points just proximal to the cut plane (the convex hull of the
+//     points next to it) with normals pointing out of the hand, so that Poisson closes the wrist
+//     there;
+//  5. CGAL Poisson reconstruction (implicit function on a refined Delaunay triangulation), meshed
+//     by CGAL's surface mesher (poisson_angle_deg / poisson_radius / poisson_distance) as the
+//     zero set of max(Poisson, bound): the bound is > 0 below the support planes (the table),
+//     proximal to the wrist cut, and outside the mask hull where no sample lies within 2 sample
+//     spacings (where points were seen, they decide; the masks carve the unseen palm's bulge and
+//     webs between fingers). The result is closed by construction, flat on the cut planes;
+//  6. cleanup: the largest component only, non-manifold vertices split, holes of at most
 //     max_hole_edges edges filled;
-//  6. Taubin smoothing (smooth_iterations λ/μ pairs), meshoptimizer decimation to target_faces;
-//  7. with a wrist cut: clipped by the cut plane and capped flat (CGAL clip); likewise clipped
-//     by the support planes (the table);
+//  7. Taubin smoothing (smooth_iterations λ/μ pairs), vertices pushed back onto the cut planes,
+//     meshoptimizer decimation to target_faces (skipped, with a warning, when it would open a
+//     closed mesh);
 //  8. oriented outward (positive volume), vertex normals.
-// Mask carving (surface outside the hand masks of enough views) is not implemented yet.
 // Known limits (measured on samples/hand24, see tests/mesh): where no camera saw the hand (the
-// palm facing the table) the surface is Poisson's guess, clipped by the table: ~1 mm mean /
-// 5.4 mm p95 error there; on dense (~550k-point) input the result sometimes has genus 1-3
-// (small handles) although GT is genus 0 — not yet removed.
+// palm facing the table) and the masks cannot bound it (between the palm and the table) the
+// surface is Poisson's guess, flat on the table: ~1 mm mean / 5.4 mm p95 error with exact points.
+// On the demo's real MVS cloud (default.yaml) the genus is not stable: 2 to 21 handles from run to
+// run with the same settings (CGAL's surface mesher starts from random points), with or without
+// carving; GT is genus 0. Handle removal is not implemented yet.
 // method visibility (Delaunay + s-t graph cut with lines of sight) is not implemented yet: it
 // throws Error saying so.
 //
@@ -46,11 +54,13 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "handrig/core/options.h"
+#include "handrig/geometry/camera.h"
 #include "handrig/io/ply.h"
 
 namespace handrig {
@@ -74,9 +84,20 @@ struct MeshOptions {
   double smooth_mu = -0.53;        // Taubin inflate step
   int target_faces = 40000;        // decimation target (no decimation when already below)
   int min_points = 1000;           // fewer input points is a failure
+  // Mask carving (needs MeshInput::views): space outside the hand masks of at least
+  // carve_min_views views (by more than carve_margin_mm) is not hand. 0 views: no carving.
+  int carve_min_views = 4;     // 1 = the strict visual hull; k tolerates k-1 bad masks per point
+  double carve_margin_mm = 1;  // tolerance of the mask borders, mm
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
+};
+
+// One view of the dense workspace with its hand mask, for carving.
+struct MeshView {
+  Camera camera;           // undistorted camera of the dense workspace (geometry/camera.h)
+  Rigid3d cam_from_world;  // world = the points' frame
+  cv::Mat mask;            // CV_8UC1 of the camera's size, 255 hand / 0 not (segment/masks)
 };
 
 // n . x = offset with unit n pointing into the kept part (the hand).
@@ -94,6 +115,9 @@ struct MeshInput {
   // Planes the hand cannot pass (the table: segment's SegmentResult::planes, normal toward the
   // cameras). Poisson bulges where nothing was seen (the palm facing the table) are clipped here.
   std::vector<CutPlane> support_planes = {};
+  // Views with hand masks: the surface is kept inside the masks (visual hull, see
+  // MeshOptions::carve_min_views). Empty: no carving.
+  std::vector<MeshView> views = {};
 };
 
 // Topology and size of a triangle mesh (by vertex indices; no welding).
@@ -114,8 +138,10 @@ struct MeshSummary {
   size_t flipped_normals = 0;  // re-oriented toward their cameras
   size_t poisson_points = 0;   // after voxel averaging, plus cap points
   size_t cap_points = 0;
-  int support_clips = 0;  // support planes that cut something off
-  size_t raw_faces = 0;   // Poisson output
+  int support_clips = 0;      // support planes bounding the surface
+  int carve_views = 0;        // views whose mask bounds the surface (non-empty masks)
+  size_t carved_samples = 0;  // samples outside the mask hull, dropped
+  size_t raw_faces = 0;       // Poisson output
   int raw_components = 0;
   int holes_filled = 0;
   int holes_left = 0;
