@@ -248,6 +248,35 @@ Json EvaluateTexture(const fs::path& workspace, const GroundTruth& gt, const Sim
   if (scores.empty()) return Missing("no photo in WS/images matches a GT image");
   Json json = TextureScoresToJson(scores);
   json["hand_pixels_from"] = gt_masks == static_cast<int>(scores.size()) ? "gt masks" : "gt mesh";
+  // The same from the reconstructed cameras against the undistorted photos (dense/): without the
+  // pose and alignment errors, what the texture itself loses. Hand pixels: those that hit the GT
+  // hand mesh seen by the GT camera (including its forearm stub under the sleeve).
+  const SparseModel dense = ReadSparseModel(workspace / "dense" / "sparse");
+  const RayCaster own_caster(mesh.vertices, mesh.faces);
+  TexturedMesh own = textured;
+  own.vertices = mesh.vertices;
+  std::vector<ViewTextureScore> own_scores;
+  for (const ImagePair& pair : MatchImagesByStem(dense, gt.model)) {
+    const Image& image = dense.images.at(pair.rec_image_id);
+    const Image& gt_image = gt.model.images.at(pair.gt_image_id);
+    const cv::Mat photo = ReadImage(workspace / "dense" / "images" / image.name);
+    const Camera& camera = dense.cameras.at(image.camera_id);
+    const cv::Mat gt_hand = RenderCoverage(
+        gt_caster, ScaledToImage(gt.model.cameras.at(gt_image.camera_id), photo.size()),
+        PoseOf(gt_image));
+    cv::Mat covered;
+    const cv::Mat rendered =
+        RenderTexturedMesh(own, own_caster, camera, PoseOf(image), gt_hand, &covered);
+    ViewTextureScore score = ScoreView(photo, rendered, covered, gt_hand);
+    score.name = image.name;
+    score.held_out = held_out.count(ImageStem(image.name)) > 0;
+    own_scores.push_back(score);
+  }
+  if (!own_scores.empty()) {
+    Json own_json = TextureScoresToJson(own_scores);
+    own_json.erase("per_view");
+    json["reconstructed_cameras"] = own_json;
+  }
   return json;
 }
 

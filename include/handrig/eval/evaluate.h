@@ -24,7 +24,8 @@
 //   skeleton    (skeleton): the same for rig/skeleton.json's joints
 //   masks       (segment): see EvaluateMasks in eval/mask_metrics.h (IoU with the GT hand masks)
 //   texture     (mesh, texture): see TextureScoresToJson in eval/texture_metrics.h, plus
-//               hand_pixels_from ("gt masks" or "gt mesh")
+//               hand_pixels_from ("gt masks" or "gt mesh"), reconstructed_cameras (the same
+//               keys without per_view: rendered from dense/sparse against dense/images)
 //   stages:     {<stage>: {status, duration_s, peak_rss_mb}} for every stage in the manifest
 #include <filesystem>
 #include <nlohmann/json.hpp>
