@@ -12,7 +12,7 @@ matching:
   exhaustive_max_images: 60  # exhaustive costs N²/2 pairs: 1770 at 60 views
   guided_matching: false    # true doubles the inliers and triples the time
 sfm:
-  mapper: incremental       # colmap mapper (handrig's global mapper is a later issue)
+  mapper: incremental       # colmap mapper; global (handrig's, issue 9) is not yet as reliable
   min_registered_fraction: 0.6
   fix_intrinsics_while_mapping: true   # EXIF focal fixed while mapping, refined at the end
 undistort:
@@ -22,3 +22,6 @@ mvs:
   num_source_views: 5       # source views per reference view
   num_best_views: 3         # multi-view cost over the best K sources
   roi: hand                 # only around the 2D hand keypoints (full: the whole image)
+texture:
+  atlas_size: 4096          # largest atlas side, texels (smaller when the hand needs fewer)
+  level_seams: false        # global colour levelling: on when photos differ in exposure
