@@ -151,14 +151,43 @@ Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3&
   return ToJson(CompareCloudToMesh(points, gt_surface));
 }
 
+// The segment stage's wrist cut {normal . x >= offset keeps the hand}, moved into the GT frame.
+std::optional<std::pair<Eigen::Vector3d, double>> WristCutInGtFrame(const fs::path& workspace,
+                                                                    const Sim3& gt_from_rec) {
+  const fs::path file = workspace / "segment" / "segment.json";
+  if (!fs::exists(file)) return std::nullopt;
+  const Json segment = ReadJson(file);
+  if (!segment.contains("wrist_cut") || !segment["wrist_cut"].is_object()) return std::nullopt;
+  const auto& n = segment["wrist_cut"]["normal"];
+  const Eigen::Vector3d normal(n[0].get<double>(), n[1].get<double>(), n[2].get<double>());
+  const double offset = segment["wrist_cut"]["offset"].get<double>();
+  // x_gt = s R x + t:  n . x - o = ((R n) . (x_gt - t)) / s - o.
+  const double length = normal.norm();
+  if (!(length > 0)) return std::nullopt;
+  const Eigen::Vector3d gt_normal = gt_from_rec.rotation * normal / length;
+  return std::make_pair(gt_normal,
+                        gt_normal.dot(gt_from_rec.translation) + gt_from_rec.scale * offset / length);
+}
+
 Json EvaluateMesh(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
   TriangleMesh mesh = ReadPlyMesh(workspace / "mesh" / "hand.ply");
   Json topology = ToJson(AnalyseTopology(mesh));
   if (mesh.faces.empty())
     return {{"missing", "mesh/hand.ply has no faces"}, {"topology", topology}};
   mesh.vertices = Transformed(gt_from_rec, mesh.vertices);
-  Json json = ToJson(CompareMeshes(mesh, gt.hand_mesh));
+  TriangleMesh gt_hand = gt.hand_mesh;
+  std::string wrist_cut = "not applied (segment/segment.json has no wrist_cut)";
+  if (const auto cut = WristCutInGtFrame(workspace, gt_from_rec)) {
+    constexpr double kMargin = 0.5e-3;  // the cap's faces lie on the plane
+    mesh = FacesAbovePlane(mesh, cut->first, cut->second, kMargin);
+    gt_hand = FacesAbovePlane(gt_hand, cut->first, cut->second, kMargin);
+    wrist_cut = "applied to both meshes (0.5 mm margin: the cap and the GT's forearm stub left out)";
+    if (mesh.faces.empty() || gt_hand.faces.empty())
+      return {{"missing", "no surface is left beyond the wrist cut"}, {"topology", topology}};
+  }
+  Json json = ToJson(CompareMeshes(mesh, gt_hand));
   json["topology"] = topology;
+  json["wrist_cut"] = wrist_cut;
   return json;
 }
 

@@ -152,4 +152,16 @@ nlohmann::json ToJson(const CloudComparison& c) {
           {"within_2mm", c.within_2mm}};
 }
 
+TriangleMesh FacesAbovePlane(const TriangleMesh& mesh, const Eigen::Vector3d& normal, double offset,
+                             double margin) {
+  TriangleMesh kept;
+  kept.vertices = mesh.vertices;
+  for (const Eigen::Vector3i& f : mesh.faces) {
+    const Eigen::Vector3d centroid =
+        (mesh.vertices[f[0]] + mesh.vertices[f[1]] + mesh.vertices[f[2]]).cast<double>() / 3;
+    if (normal.dot(centroid) - offset > margin) kept.faces.push_back(f);
+  }
+  return kept;
+}
+
 }  // namespace handrig

@@ -135,5 +135,29 @@ TEST(CompareMeshes, TimingOnAHundredThousandTriangles) {
               std::chrono::duration<double>(analysed - compared).count());
 }
 
+// A unit sphere cut at z = 0.5: the cap beyond is dropped, the rest kept, vertices untouched.
+TEST(FacesAbovePlane, KeepsTheSideTheNormalPointsTo) {
+  const TriangleMesh sphere = Icosphere(4);
+  const TriangleMesh kept = FacesAbovePlane(sphere, Eigen::Vector3d(0, 0, -1), -0.5, 0.01);
+  EXPECT_EQ(kept.vertices.size(), sphere.vertices.size());
+  ASSERT_GT(kept.faces.size(), 0u);
+  EXPECT_LT(kept.faces.size(), sphere.faces.size());
+  double area_kept = 0, area_all = 0;
+  auto area = [&](const Eigen::Vector3i& f) {
+    const Eigen::Vector3d a = sphere.vertices[f[0]].cast<double>(),
+                          b = sphere.vertices[f[1]].cast<double>(),
+                          c = sphere.vertices[f[2]].cast<double>();
+    return 0.5 * (b - a).cross(c - a).norm();
+  };
+  for (const auto& f : kept.faces) {
+    const double z = (sphere.vertices[f[0]] + sphere.vertices[f[1]] + sphere.vertices[f[2]]).z() / 3;
+    EXPECT_LT(z, 0.5 - 0.01 + 1e-6);
+    area_kept += area(f);
+  }
+  for (const auto& f : sphere.faces) area_all += area(f);
+  // A spherical cap of height h has area 2 pi h: here h = 0.5 (+ the margin), of 4 pi.
+  EXPECT_NEAR(area_kept / area_all, 1 - 0.49 / 2, 0.02);
+}
+
 }  // namespace
 }  // namespace handrig

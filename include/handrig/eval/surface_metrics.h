@@ -37,6 +37,12 @@ struct MeshComparison {
 MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
                              const MeshComparisonOptions& options = {});
 
+// The faces whose centroid lies more than `margin` on the positive side of the plane
+// normal . x = offset (normal: unit), vertices unchanged. The mesh eval compares both meshes
+// after the workspace's wrist cut: the GT loses its forearm stub, the reconstruction its cap.
+TriangleMesh FacesAbovePlane(const TriangleMesh& mesh, const Eigen::Vector3d& normal, double offset,
+                             double margin);
+
 // Keys: num_samples, accuracy_mm {mean_mm, median_mm, p95_mm, max_mm}, completeness_mm {same},
 // hausdorff_mm, and per threshold T (as "1mm", "2mm", "0.5mm"): completeness_<T> (= recall),
 // fscore_<T> {precision, recall, fscore}.
