@@ -65,11 +65,13 @@ int main(int argc, char** argv) {
   synth_cmd->add_option("--hand", synth.hand, "left|right");
   synth_cmd->add_option("--set", synth.assignments, "any synth option: key=value (repeatable)");
 
-  std::filesystem::path eval_ws, eval_gt, eval_json;
+  std::filesystem::path eval_ws, eval_gt, eval_json, eval_mesh;
   auto* eval_cmd = app.add_subcommand("eval", "accuracy of a workspace against ground truth");
   eval_cmd->add_option("-w,--workspace", eval_ws, "workspace folder")->required();
   eval_cmd->add_option("--gt", eval_gt, "ground-truth folder (the gt/ of a synth capture)")->required();
   eval_cmd->add_option("--json", eval_json, "also write the report as JSON here");
+  eval_cmd->add_option("--mesh", eval_mesh,
+                       "evaluate this PLY (workspace frame) instead of WS/mesh/hand.ply");
 
   try {
     app.parse(argc, argv);
@@ -84,7 +86,7 @@ int main(int argc, char** argv) {
     if (*stage) return handrig::RunSingleStage(stages, stage_name, run);
     if (*status) return handrig::PrintStatus(stages, status_ws);
     if (*synth_cmd) return handrig::RunSynth(synth);
-    if (*eval_cmd) return handrig::RunEval(eval_ws, eval_gt, eval_json);
+    if (*eval_cmd) return handrig::RunEval(eval_ws, eval_gt, eval_json, eval_mesh);
   } catch (const handrig::InputError& e) {
     return Fail(e, 2);
   } catch (const handrig::Error& e) {

@@ -19,8 +19,9 @@ struct SynthCommand {
 int RunSynth(const SynthCommand& command);
 
 // Prints the accuracy report of `workspace` against the ground truth in `gt_dir` (synth's gt/);
-// also writes it as JSON to `json_file` when given.
+// also writes it as JSON to `json_file` when given. `mesh_file` replaces WS/mesh/hand.ply in the
+// mesh section when given.
 int RunEval(const std::filesystem::path& workspace, const std::filesystem::path& gt_dir,
-            const std::filesystem::path& json_file);
+            const std::filesystem::path& json_file, const std::filesystem::path& mesh_file);
 
 }  // namespace handrig

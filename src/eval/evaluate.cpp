@@ -169,11 +169,12 @@ std::optional<std::pair<Eigen::Vector3d, double>> WristCutInGtFrame(const fs::pa
                         gt_normal.dot(gt_from_rec.translation) + gt_from_rec.scale * offset / length);
 }
 
-Json EvaluateMesh(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
-  TriangleMesh mesh = ReadPlyMesh(workspace / "mesh" / "hand.ply");
+Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const GroundTruth& gt,
+                  const Sim3& gt_from_rec) {
+  TriangleMesh mesh = ReadPlyMesh(mesh_file);
   Json topology = ToJson(AnalyseTopology(mesh));
   if (mesh.faces.empty())
-    return {{"missing", "mesh/hand.ply has no faces"}, {"topology", topology}};
+    return {{"missing", mesh_file.string() + " has no faces"}, {"topology", topology}};
   mesh.vertices = Transformed(gt_from_rec, mesh.vertices);
   TriangleMesh gt_hand = gt.hand_mesh;
   std::string wrist_cut = "not applied (segment/segment.json has no wrist_cut)";
@@ -188,6 +189,7 @@ Json EvaluateMesh(const fs::path& workspace, const GroundTruth& gt, const Sim3& 
   Json json = ToJson(CompareMeshes(mesh, gt_hand));
   json["topology"] = topology;
   json["wrist_cut"] = wrist_cut;
+  json["file"] = mesh_file.string();
   return json;
 }
 
@@ -332,7 +334,7 @@ Json Section(const char* name, const std::string& not_done, F evaluate) {
 
 }  // namespace
 
-Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir) {
+Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir, const fs::path& mesh_file) {
   const Json stages = LoadStages(workspace);
   const GroundTruth gt = LoadGroundTruth(gt_dir);
   Json report = {{"version", 1},
@@ -362,8 +364,10 @@ Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir) {
                             [&] { return EvaluateDepth(workspace, gt, gt_from_rec); });
   report["fused"] = Section("fused", needs({"fusion"}),
                             [&] { return EvaluateFused(workspace, gt, gt_from_rec); });
-  report["mesh"] =
-      Section("mesh", needs({"mesh"}), [&] { return EvaluateMesh(workspace, gt, gt_from_rec); });
+  report["mesh"] = Section("mesh", needs({"mesh"}), [&] {
+    return EvaluateMesh(workspace, mesh_file.empty() ? workspace / "mesh" / "hand.ply" : mesh_file,
+                        gt, gt_from_rec);
+  });
   report["joints"] = Section("joints", needs({"keypoints3d"}), [&] {
     return EvaluateJoints(workspace / "keypoints" / "joints3d.json", gt, gt_from_rec);
   });

@@ -19,7 +19,8 @@
 //   depth       (mvs, undistort): see ToJson(DepthMetrics) in eval/depth_metrics.h, plus
 //               depth_maps {"geometric": n, "photometric": n, "absent": n}
 //   fused       (fusion): see ToJson(CloudComparison) in eval/surface_metrics.h
-//   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology)
+//   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology),
+//               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh evaluated)
 //   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source"
 //   skeleton    (skeleton): the same for rig/skeleton.json's joints
 //   masks       (segment): see EvaluateMasks in eval/mask_metrics.h (IoU with the GT hand masks)
@@ -35,8 +36,11 @@ namespace handrig {
 
 // Throws InputError when the GT is unusable (missing cameras/images or hand mesh) or the workspace
 // has no manifest; a done stage whose outputs cannot be read throws Error naming the file.
+// `mesh_file`, when given, is evaluated in the mesh section instead of WS/mesh/hand.ply (another
+// mesher's output from the same workspace, in the reconstruction's frame: the bench's anchor).
 nlohmann::json EvaluateWorkspace(const std::filesystem::path& workspace,
-                                 const std::filesystem::path& gt_dir);
+                                 const std::filesystem::path& gt_dir,
+                                 const std::filesystem::path& mesh_file = {});
 
 // The report as a plain-text table, one line per metric, grouped by section.
 std::string FormatEvalReport(const nlohmann::json& report);
