@@ -22,6 +22,39 @@ handrig=$PWD/build/handrig
 tmp=$PWD/bench/tmp
 mkdir -p "$tmp" bench/results
 
+# The anchors, measured beside the first run of each capture on the same inputs:
+#  - the mapper that is not the default (sfm.mapper=global today) from the run's matched database,
+#    in WS/anchors/mapper (a workspace that stops after sfm);
+#  - `colmap poisson_mesher` on the run's segment/hand_points.ply, in WS/anchors/colmap_poisson.ply
+#    (the time it takes is in poisson_seconds.txt).
+run_anchors() {
+  local ws=$1 gt=$2 anchors=$1/anchors
+  mkdir -p "$anchors"
+  local mapper=$anchors/mapper
+  rm -rf "$mapper" && mkdir -p "$mapper"
+  cp -a "$ws/images" "$ws/images.json" "$ws/colmap" "$mapper/"
+  # Only the records of the stages copied: the others' outputs are not there.
+  /usr/bin/python3 -c 'import json, sys
+m = json.load(open(sys.argv[1]))
+m["stages"] = {k: v for k, v in m["stages"].items() if k in ("ingest", "features", "matching")}
+json.dump(m, open(sys.argv[2], "w"), indent=2)' "$ws/manifest.json" "$mapper/manifest.json"
+  "$handrig" run-pipeline "$capture/images" -w "$mapper" -c configs/default.yaml --to sfm \
+      --set sfm.mapper=global >"$anchors/mapper.log" 2>&1 || echo "bench: anchor mapper failed, see $anchors/mapper.log"
+  "$handrig" eval -w "$mapper" --gt "$gt" --json "$anchors/mapper_eval.json" >/dev/null 2>&1 || true
+  local start end
+  start=$(date +%s.%N)
+  # Trim 5, not the default 10: on a hand's cloud (densities 2-9) trim 10 leaves no face at all.
+  if colmap poisson_mesher --input_path "$ws/segment/hand_points.ply" --PoissonMeshing.trim 5 \
+      --output_path "$anchors/colmap_poisson.ply" >"$anchors/poisson.log" 2>&1; then
+    end=$(date +%s.%N)
+    awk "BEGIN {print $end - $start}" >"$anchors/poisson_seconds.txt"
+    "$handrig" eval -w "$ws" --gt "$gt" --mesh "$anchors/colmap_poisson.ply" \
+        --json "$anchors/poisson_eval.json" >/dev/null 2>&1 || true
+  else
+    echo "bench: anchor colmap poisson_mesher failed, see $anchors/poisson.log"
+  fi
+}
+
 # name views pose
 captures=("spread25 25 spread" "spread50 50 spread" "spread100 100 spread" "curl50 50 curl")
 results=()
@@ -44,6 +77,7 @@ for c in "${captures[@]}"; do
     # The 1-minute load average before and after: other work on the machine skews the times.
     echo "$load_before $(cut -d' ' -f1 /proc/loadavg)" >"$ws/load.txt"
     "$handrig" eval -w "$ws" --gt "$capture/gt" --json "$ws/eval.json" >/dev/null 2>&1 || true
+    [ "$r" = 1 ] && run_anchors "$ws" "$capture/gt"
     results+=("$name:$views:$pose:$ws")
   done
 done

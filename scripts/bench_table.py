@@ -17,11 +17,36 @@ METRICS = [
     ("sfm", "rotation_error_deg.median_deg", "rot med °", "{:.3f}"),
     ("sfm", "centre_error_mm.median_mm", "centre med mm", "{:.2f}"),
     ("sfm", "centre_error_mm.max_mm", "centre max mm", "{:.2f}"),
-    ("depth", "within_2mm", "depth ≤2mm", "{:.0%}"),
+    ("depth", "abs_error_mm.median_mm", "depth med mm", "{:.2f}"),
+    ("depth", "within_1mm", "depth ≤1mm", "{:.0%}"),
+    ("fused", "mean_mm", "fused mean mm", "{:.2f}"),
     ("mesh", "accuracy_mm.mean_mm", "mesh acc mm", "{:.2f}"),
+    ("mesh", "hausdorff_mm", "Hausdorff mm", "{:.1f}"),
+    ("mesh", "completeness_1mm", "compl@1mm", "{:.2f}"),
     ("mesh", "fscore_2mm.fscore", "F@2mm", "{:.2f}"),
+    ("mesh", "topology.watertight", "watertight", "{}"),
+    ("masks", "iou_median", "mask IoU", "{:.2f}"),
     ("joints", "mpjpe_mm", "MPJPE mm", "{:.1f}"),
-    ("texture", "psnr_db", "PSNR dB", "{:.1f}"),
+    ("joints", "pck_10mm", "PCK@10", "{:.2f}"),
+    ("skeleton", "mpjpe_mm", "skel MPJPE mm", "{:.1f}"),
+    ("texture", "psnr_db_median", "PSNR dB", "{:.1f}"),
+    ("texture", "ssim_mean", "SSIM", "{:.2f}"),
+]
+# The anchors beside each capture's first run: (column title, file under WS/anchors, key, format).
+MAPPER_ANCHOR = [
+    ("registered", "registered_fraction", "{:.0%}"),
+    ("rot med °", "rotation_error_deg.median_deg", "{:.3f}"),
+    ("centre med mm", "centre_error_mm.median_mm", "{:.2f}"),
+    ("centre max mm", "centre_error_mm.max_mm", "{:.2f}"),
+    ("reproj px", "mean_reprojection_error_px", "{:.2f}"),
+]
+MESH_ANCHOR = [
+    ("acc mm", "accuracy_mm.mean_mm", "{:.2f}"),
+    ("Hausdorff mm", "hausdorff_mm", "{:.1f}"),
+    ("compl@1mm", "completeness_1mm", "{:.2f}"),
+    ("F@2mm", "fscore_2mm.fscore", "{:.2f}"),
+    ("watertight", "topology.watertight", "{}"),
+    ("components", "topology.num_components", "{}"),
 ]
 
 
@@ -52,6 +77,82 @@ def lookup(section, dotted):
     return value
 
 
+def fmt_value(fmt, value):
+    return fmt.format(value) if isinstance(value, (int, float)) else "—"
+
+
+def read_seconds(path):
+    try:
+        with open(path) as f:
+            return float(f.read().strip())
+    except (OSError, ValueError):
+        return None
+
+
+def load_anchors(ws):
+    anchors = os.path.join(ws, "anchors")
+    mapper = load(os.path.join(anchors, "mapper_eval.json"))
+    mapper_manifest = load(os.path.join(anchors, "mapper", "manifest.json"))
+    sfm = (mapper_manifest or {}).get("stages", {}).get("sfm", {})
+    return {"mapper_eval": mapper,
+            "mapper_seconds": sfm.get("duration_s") if sfm.get("status") == "done" else None,
+            "mapper_summary": sfm.get("summary", {}),
+            "poisson_eval": load(os.path.join(anchors, "poisson_eval.json")),
+            "poisson_seconds": read_seconds(os.path.join(anchors, "poisson_seconds.txt"))}
+
+
+def ratio(a, b):
+    return f"{a / b:.2f}" if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b > 0 else "—"
+
+
+def anchor_tables(rows):
+    lines = ["## Anchors (same inputs, same run)", "",
+             "Mappers, from the same matched database: `colmap mapper` (incremental, today's default) "
+             "against handrig's global mapper (`sfm.mapper=global`, which falls back to `colmap mapper` when "
+             "its self-checks fail: 'used' says which one produced the model). Ratio = global s / colmap s.", ""]
+    notes = []
+    header = ["capture", "colmap s", "global s", "ratio", "used"]
+    for title, _, _ in MAPPER_ANCHOR:
+        header += [f"{title} colmap", f"{title} global"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        a, ev = r["anchors"], r["eval"] or {}
+        ours = (a["mapper_eval"] or {}).get("sfm", {})
+        cells = [r["capture"], fmt_value("{:.1f}", r["stage_seconds_run1"].get("sfm")),
+                 fmt_value("{:.1f}", a["mapper_seconds"]),
+                 ratio(a["mapper_seconds"], r["stage_seconds_run1"].get("sfm")),
+                 str(a["mapper_summary"].get("mapper_used", "—"))]
+        fell_back = a["mapper_summary"].get("mapper_used") != "global"
+        for _, key, fmt in MAPPER_ANCHOR:
+            cells += [fmt_value(fmt, lookup(ev.get("sfm", {}), key)),
+                      "fell back" if fell_back else fmt_value(fmt, lookup(ours, key))]
+        lines.append("| " + " | ".join(cells) + " |")
+        if fell_back and a["mapper_summary"]:
+            g = a["mapper_summary"].get("global", {})
+            notes.append(f"{r['capture']}: the global mapper registered {g.get('registered', '?')} of "
+                         f"{a['mapper_summary'].get('total', '?')} images ({a['mapper_summary'].get('fallback_reason', '')}), "
+                         "so the sfm stage used `colmap mapper`; 'global s' includes both mappers.")
+    lines += [""] + [f"- {n}" for n in notes]
+    lines += ["", "Meshers, from the same `segment/hand_points.ply`: handrig's mesh stage (Poisson bounded by "
+              "the masks' visual hull, the table and the wrist cut, then cleanup) against stock "
+              "`colmap poisson_mesher` (depth 13, trim 5: its default trim 10 leaves no face on a hand's cloud); both evaluated after the same wrist cut. "
+              "Ratio = handrig s / colmap s.", ""]
+    header = ["capture", "handrig s", "colmap s", "ratio"]
+    for title, _, _ in MESH_ANCHOR:
+        header += [f"{title} handrig", f"{title} colmap"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        a, ev = r["anchors"], r["eval"] or {}
+        theirs = (a["poisson_eval"] or {}).get("mesh", {})
+        cells = [r["capture"], fmt_value("{:.1f}", r["stage_seconds_run1"].get("mesh")),
+                 fmt_value("{:.1f}", a["poisson_seconds"]),
+                 ratio(r["stage_seconds_run1"].get("mesh"), a["poisson_seconds"])]
+        for _, key, fmt in MESH_ANCHOR:
+            cells += [fmt_value(fmt, lookup(ev.get("mesh", {}), key)), fmt_value(fmt, lookup(theirs, key))]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
 def main():
     out, cores, entries = sys.argv[1], sys.argv[2], sys.argv[3:]
     captures = {}
@@ -60,47 +161,54 @@ def main():
         c = captures.setdefault(name, {"views": int(views), "pose": pose, "runs": []})
         c["runs"].append({"manifest": load(os.path.join(ws, "manifest.json")),
                           "eval": load(os.path.join(ws, "eval.json")),
-                          "load": read_load(os.path.join(ws, "load.txt"))})
+                          "load": read_load(os.path.join(ws, "load.txt")),
+                          "anchors": load_anchors(ws)})
     rows = []
     for name, c in captures.items():
-        times = {}
-        for stage in STAGES:
-            values = [r["manifest"]["stages"][stage]["duration_s"] for r in c["runs"]
-                      if r["manifest"] and r["manifest"]["stages"].get(stage, {}).get("status") == "done"]
-            if values:
-                times[stage] = statistics.median(values)
+        def done_seconds(run):
+            stages = (run["manifest"] or {}).get("stages", {})
+            return {s: stages[s]["duration_s"] for s in STAGES
+                    if stages.get(s, {}).get("status") == "done"}
+        per_run = [done_seconds(r) for r in c["runs"]]
+        times = {s: statistics.median([t[s] for t in per_run if s in t])
+                 for s in STAGES if any(s in t for t in per_run)}
         rss = [max((s.get("peak_rss_mb", 0) for s in r["manifest"]["stages"].values()), default=0)
                for r in c["runs"] if r["manifest"]]
-        evaluation = next((r["eval"] for r in c["runs"] if r["eval"]), None)
         loads = [r["load"] for r in c["runs"] if r["load"] is not None]
         rows.append({"capture": name, "views": c["views"], "pose": c["pose"], "runs": len(c["runs"]),
                      "load": statistics.mean(loads) if loads else None,
-                     "stage_seconds": times, "total_seconds": sum(times.values()),
-                     "peak_rss_mb": max(rss, default=0), "eval": evaluation})
+                     "stage_seconds": times, "stage_seconds_run1": per_run[0],
+                     "total_seconds": sum(times.values()),
+                     "peak_rss_mb": max(rss, default=0), "eval": c["runs"][0]["eval"],
+                     "anchors": c["runs"][0]["anchors"]})
     with open(out + ".json", "w") as f:
         json.dump({"cores": int(cores), "captures": rows}, f, indent=2)
 
     done_stages = [s for s in STAGES if any(s in r["stage_seconds"] for r in rows)]
-    header = (["capture", "runs", "load"] + [f"{s} s" for s in done_stages] + ["total s", "peak MB"] +
-              [m[2] for m in METRICS])
     lines = [f"# handrig benchmark ({os.path.basename(out)}, {cores} cores)", "",
-             "Synthetic captures at 1600×1200 (`handrig synth`, seed 1), `configs/default.yaml`. "
-             "Times are medians over the runs; 'load' is the machine's 1-minute load average around the "
-             "runs (above the core count, other work slowed them down); '—' is a metric whose stage "
-             "is not built yet.", "",
-             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+             "Synthetic captures at 1600×1200 (`handrig synth`, seed 1), `configs/default.yaml`, every "
+             "stage. Times are medians over the runs; 'load' is the machine's 1-minute load average "
+             "around the runs (above the core count, other work slowed them down). Accuracy is from "
+             "the first run (`handrig eval`, after the Sim3 alignment to the ground truth); '—' is a "
+             "metric that was not measured (its stage failed or the GT has no such data).", "",
+             "## Time per stage (s) and peak memory", ""]
+    header = ["capture", "runs", "load"] + done_stages + ["total s", "peak MB"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
         cells = [f"{r['capture']} ({r['pose']}, {r['views']})", str(r["runs"]),
-                 f"{r['load']:.1f}" if r["load"] is not None else "?"]
-        cells += [f"{r['stage_seconds'][s]:.1f}" if s in r["stage_seconds"] else "—" for s in done_stages]
+                 fmt_value("{:.1f}", r["load"])]
+        cells += [fmt_value("{:.1f}", r["stage_seconds"].get(s)) for s in done_stages]
         cells += [f"{r['total_seconds']:.1f}", f"{r['peak_rss_mb']:.0f}"]
-        for section, key, _, fmt in METRICS:
-            value = lookup((r["eval"] or {}).get(section, {}), key)
-            cells.append(fmt.format(value) if isinstance(value, (int, float)) else "—")
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "Anchors: `colmap mapper` is today's only mapper (handrig's global mapper, issue 9, "
-              "will be benched against it here); `colmap poisson_mesher` vs handrig's mesher comes with "
-              "the mesh stage (issue 6)."]
+    lines += ["", "## Accuracy against ground truth", ""]
+    header = ["capture"] + [m[2] for m in METRICS]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        cells = [r["capture"]]
+        for section, key, _, fmt in METRICS:
+            cells.append(fmt_value(fmt, lookup((r["eval"] or {}).get(section, {}), key)))
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [""] + anchor_tables(rows)
     with open(out + ".md", "w") as f:
         f.write("\n".join(lines) + "\n")
 
