@@ -310,11 +310,17 @@ void ComputeJointFrames(Skeleton* skeleton) {
     const Eigen::Matrix3d base = FrameFrom(bone(first), dorsal0, hand.z);
     // The flexion axis of the digit's phalanges: from their bend when they are bent enough,
     // else the base frame's x. Flexion turns each bone toward -z: y_k x y_(k+1) = -sin * x.
+    // A kink about the dorsal axis is abduction (a spread finger, a misplaced knuckle), not
+    // flexion: that part of the bend is left out, and a bend axis far from the base frame's x
+    // is not trusted (the pinky of a spread hand otherwise "flexes" into the ring finger).
     const int first_phalanx = digit == 0 ? first : first + 1;
     Eigen::Vector3d bend = Eigen::Vector3d::Zero();
     for (int j = first_phalanx; j + 1 < first + num_bones; ++j) bend -= bone(j).cross(bone(j + 1));
+    bend -= bend.dot(base.col(2)) * base.col(2);
     Eigen::Vector3d axis = base.col(0);
-    if (bend.norm() > 0.25) axis = bend.dot(axis) >= 0 ? bend.normalized() : -bend.normalized();
+    constexpr double kCosMaxAxisTilt = 0.7;  // 45 degrees
+    if (bend.norm() > 0.25 && std::abs(bend.normalized().dot(axis)) > kCosMaxAxisTilt)
+      axis = bend.dot(axis) >= 0 ? bend.normalized() : -bend.normalized();
     s.rotation[first] = base;
     for (int j = first_phalanx; j < first + num_bones; ++j) {
       if (j == first) {

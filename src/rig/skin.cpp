@@ -19,6 +19,7 @@ namespace handrig {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+constexpr double kNominalHandMm = 185.0;  // the hand the "hand mm" options refer to
 double SecondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -64,6 +65,33 @@ bool Allowed(int nearest, int joint) {
   return same_digit && nearest != kRigWrist;
 }
 
+bool IsProximalPhalanx(int joint) {
+  const int digit = RigJointDigit(joint);
+  return digit >= 1 && joint == RigDigitJoint(digit, 1);
+}
+
+// A vertex dominated by a bone of digit d takes no weight from another digit's phalanges (the
+// web between thumb and index is nearest the index metacarpal, but the thumb dominates it); after
+// smoothing (`web`), a wrist-dominated vertex none from any phalanx. With `web`, a vertex dominated
+// by a finger's proximal phalanx or metacarpal keeps the weight of the neighbouring finger's
+// proximal phalanx: the skin of the web between two fingers follows both.
+void ConfineToDominantDigit(const std::vector<Bone>& bones, bool web,
+                            Eigen::Ref<Eigen::RowVectorXd, 0, Eigen::InnerStride<>> w) {
+  Eigen::Index dominant = 0;
+  if (!(w.maxCoeff(&dominant) > 0)) return;
+  const int dominant_joint = bones[dominant].joint;
+  const int d = RigJointDigit(dominant_joint);
+  if (d < 0 && !web) return;  // (before smoothing, Allowed() has confined the wrist's vertices)
+  const bool web_side =
+      web && d >= 1 && (IsProximalPhalanx(dominant_joint) || IsMetacarpal(dominant_joint));
+  for (Eigen::Index b = 0; b < w.size(); ++b) {
+    const int joint = bones[b].joint, e = RigJointDigit(joint);
+    if (e < 0 || e == d || IsMetacarpal(joint)) continue;
+    if (web_side && e >= 1 && std::abs(e - d) == 1 && IsProximalPhalanx(joint)) continue;
+    w[b] = 0;
+  }
+}
+
 double Cotangent(const Eigen::Vector3d& a, const Eigen::Vector3d& b, double cross_norm) {
   return a.dot(b) / cross_norm;
 }
@@ -75,11 +103,15 @@ void SkinOptions::Describe(Fields& f) {
   f("min_weight", min_weight, "influences below this are dropped");
   f("max_influences", max_influences, "influences kept per vertex (1..4)");
   f("confine_digits", confine_digits, "phalanges weigh only vertices of their own digit");
+  f("smoothing_hand_mm", smoothing_hand_mm,
+    "spread of the weight smoothing across creases and webs (0: off); mm at a 185 mm hand");
 }
 
 void SkinOptions::Check() const {
   Require(heat_constant > 0, "skin.heat_constant", "> 0");
   Require(min_weight >= 0 && min_weight < 0.25, "skin.min_weight", "in [0, 0.25)");
+  Require(smoothing_hand_mm >= 0 && smoothing_hand_mm <= 20, "skin.smoothing_hand_mm",
+          "in [0, 20]");
   Require(max_influences >= 1 && max_influences <= kMaxInfluences, "skin.max_influences",
           "in [1, 4]");
 }
@@ -189,37 +221,84 @@ SkinWeights ComputeSkinWeights(const TriangleMesh& mesh, const Skeleton& skeleto
     throw Error("skin: the bone-heat system could not be factorised",
                 "the mesh's Laplacian is degenerate (non-manifold or zero-area faces)",
                 "check mesh/hand.ply (the mesh stage's cleanup)");
-  const Eigen::MatrixXd w = solver.solve(rhs);
+  Eigen::MatrixXd w = solver.solve(rhs);
   if (solver.info() != Eigen::Success) throw Error("skin: the bone-heat solve failed");
   const double solve_seconds = SecondsSince(t_solve);
 
-  // Per vertex: confine, keep the largest, drop small ones, normalise.
-  SkinWeights out;
-  out.joints.assign(n, {0, 0, 0, 0});
-  out.weights.assign(n, {0, 0, 0, 0});
+  // Per vertex: confine (by the nearest visible bone, then by the dominant digit).
+  Eigen::MatrixXd confined = Eigen::MatrixXd::Zero(n, nb);
+  std::vector<int> near_of(n);
   size_t hidden = 0, fallback = 0, influences = 0;
   for (size_t v = 0; v < n; ++v) {
     const int near = nearest_visible[v] >= 0 ? nearest_visible[v] : nearest_any[v];
+    near_of[v] = near;
     hidden += nearest_visible[v] < 0;
-    std::vector<std::pair<double, int>> cand;
     for (int b = 0; b < nb; ++b) {
       const double wb = w(v, b);
       if (!(wb > 0)) continue;
       if (options.confine_digits && !Allowed(bones[near].joint, bones[b].joint)) continue;
-      cand.push_back({std::min(wb, 1.0), b});
+      confined(v, b) = std::min(wb, 1.0);
     }
+    if (options.confine_digits) ConfineToDominantDigit(bones, /*web=*/false, confined.row(v));
+    const double sum = confined.row(v).sum();
+    if (sum > 0) confined.row(v) /= sum;
+  }
+  // Smoothing: the confined weights diffused over the surface, (M + t L) W' = M W with
+  // t = sigma^2 / 2 (the heat kernel's spread). It widens the transitions across the palmar
+  // creases and the webs, where the bone-heat weights change within a millimetre or two and
+  // linear blend skinning folds the skin into itself. Rows still sum to 1 (L 1 = 0).
+  if (options.smoothing_hand_mm > 0) {
+    const double sigma = options.smoothing_hand_mm * skeleton.hand_length / kNominalHandMm;
+    // The diffusion runs within a digit and across the webs between neighbouring fingers, not
+    // between the thumb and the index (its vertices must not follow the index) nor elsewhere
+    // between digits that touch: edges between such vertices are cut from the Laplacian.
+    std::vector<int> group(n, -1);
+    if (options.confine_digits)
+      for (size_t v = 0; v < n; ++v) {
+        Eigen::Index dominant = 0;
+        if (confined.row(v).maxCoeff(&dominant) > 0)
+          group[v] = RigJointDigit(bones[dominant].joint);
+      }
+    auto connected = [&](int u, int v) {
+      const int a = group[u], b = group[v];
+      return a == b || a < 0 || b < 0 || (a >= 1 && b >= 1 && std::abs(a - b) == 1);
+    };
+    std::vector<Eigen::Triplet<double>> kept;
+    Eigen::VectorXd diagonal_kept = Eigen::VectorXd::Zero(n);
+    for (int k = 0; k < laplacian.outerSize(); ++k)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(laplacian, k); it; ++it) {
+        const int u = static_cast<int>(it.row()), v = static_cast<int>(it.col());
+        if (u == v || !connected(u, v)) continue;
+        kept.emplace_back(u, v, it.value());
+        diagonal_kept[u] -= it.value();
+      }
+    for (size_t v = 0; v < n; ++v) kept.emplace_back(v, v, diagonal_kept[v]);
+    Eigen::SparseMatrix<double> s(n, n);
+    s.setFromTriplets(kept.begin(), kept.end());
+    s *= 0.5 * sigma * sigma;
+    Eigen::VectorXd mass(n);
+    for (size_t v = 0; v < n; ++v) mass[v] = std::max(area[v], 1e-6 * mean_area);
+    for (size_t v = 0; v < n; ++v) s.coeffRef(v, v) += mass[v];
+    Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> smoother(s);
+    if (smoother.info() != Eigen::Success)
+      throw Error("skin: the weight smoothing system could not be factorised",
+                  "the mesh's Laplacian is degenerate", "check mesh/hand.ply");
+    confined = smoother.solve(mass.asDiagonal() * confined);
+    // Diffusion spreads a digit only across its webs: keep that, nothing further.
+    if (options.confine_digits)
+      for (size_t v = 0; v < n; ++v) ConfineToDominantDigit(bones, /*web=*/true, confined.row(v));
+  }
+
+  // Keep the largest, drop small ones, normalise.
+  SkinWeights out;
+  out.joints.assign(n, {0, 0, 0, 0});
+  out.weights.assign(n, {0, 0, 0, 0});
+  for (size_t v = 0; v < n; ++v) {
+    const int near = near_of[v];
+    std::vector<std::pair<double, int>> cand;
+    for (int b = 0; b < nb; ++b)
+      if (confined(v, b) > 0) cand.push_back({std::min(confined(v, b), 1.0), b});
     std::sort(cand.begin(), cand.end(), std::greater<>());
-    // ...and a vertex dominated by one digit's bones takes no weight from another digit's
-    // phalanges (the web between thumb and index is nearest the index metacarpal, but the thumb
-    // dominates it).
-    if (options.confine_digits && !cand.empty()) {
-      const int dominant_digit = RigJointDigit(bones[cand[0].second].joint);
-      if (dominant_digit >= 0)
-        std::erase_if(cand, [&](const auto& c) {
-          const int joint = bones[c.second].joint, digit = RigJointDigit(joint);
-          return digit >= 0 && digit != dominant_digit && !IsMetacarpal(joint);
-        });
-    }
     if (cand.size() > static_cast<size_t>(options.max_influences))
       cand.resize(options.max_influences);
     double sum = 0;

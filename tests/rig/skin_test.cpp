@@ -130,7 +130,7 @@ TEST(SkinWeights, FingertipsFollowTheirFingerAndNoFingerDrivesItsNeighbour) {
   const SampleRig& rig = Rig();
   const Skeleton& s = rig.skeleton;
   const auto& mesh = SampleMesh();
-  int index_tip_vertices = 0;
+  int index_tip_vertices = 0, web_shared = 0;
   for (size_t v = 0; v < mesh.vertices.size(); ++v) {
     const Eigen::Vector3d p = mesh.vertices[v].cast<double>();
     const int dominant = rig.weights.joints[v][0];
@@ -139,17 +139,27 @@ TEST(SkinWeights, FingertipsFollowTheirFingerAndNoFingerDrivesItsNeighbour) {
       ++index_tip_vertices;
       EXPECT_EQ(dominant, RigDigitJoint(1, 3)) << v;
     }
-    // A vertex dominated by a phalanx of one digit has no weight from another digit's phalanges.
+    // A vertex dominated by a bone of one digit has no weight from another digit's phalanges,
+    // except at the web between two fingers: a vertex dominated by a finger's proximal phalanx
+    // or metacarpal may take some of the neighbouring finger's proximal phalanx. The thumb
+    // never shares its phalanges; the wrist's vertices take none.
     const int digit = RigJointDigit(dominant);
-    if (digit < 0 || dominant == RigDigitJoint(digit, 0)) continue;
+    const bool web_side =
+        digit >= 1 && (dominant == RigDigitJoint(digit, 0) || dominant == RigDigitJoint(digit, 1));
     for (int i = 0; i < kMaxInfluences; ++i) {
       const int joint = rig.weights.joints[v][i];
       const int other = RigJointDigit(joint);
-      if (rig.weights.weights[v][i] > 0 && other >= 0 && other != digit) {
-        EXPECT_EQ(joint, RigDigitJoint(other, 0)) << v;
-      }
+      if (!(rig.weights.weights[v][i] > 0) || other < 0 || other == digit ||
+          joint == RigDigitJoint(other, 0))
+        continue;
+      const bool web_share = web_side && other >= 1 && std::abs(other - digit) == 1 &&
+                             joint == RigDigitJoint(other, 1);
+      EXPECT_TRUE(web_share) << v << ": " << RigJointName(dominant) << " dominates, weight "
+                             << rig.weights.weights[v][i] << " on " << RigJointName(joint);
+      ++web_shared;
     }
   }
+  std::printf("%d influences shared across a web\n", web_shared);
   EXPECT_GT(index_tip_vertices, 20);
 }
 

@@ -8,7 +8,8 @@
 // surface; embree), p_b,v = 1 when b is that bone. In symmetric form (L + M H) w_b = M H p_b with
 // L the cotangent stiffness matrix and M the lumped (barycentric) vertex areas: one sparse LDLT
 // factorisation, one solve per bone. Then per vertex: negative weights clamped, digits confined
-// (below), the 4 largest kept, those under min_weight dropped, normalised.
+// (below), normalised; the weights smoothed (below); the 4 largest kept, those under min_weight
+// dropped, normalised.
 //
 // Digit confinement ("no finger drives its neighbour"): with the vertex's nearest visible bone
 //   a phalanx of digit d -> only bones of digit d and the wrist may weigh it;
@@ -16,7 +17,20 @@
 //   the wrist -> the wrist and the metacarpals;
 // and then, when the largest remaining weight belongs to a bone of digit d, the phalanges of other
 // digits are dropped too.
-// (The thumb's metacarpal is its first bone, as in OpenXR.) A vertex whose heat leaves it with no
+// (The thumb's metacarpal is its first bone, as in OpenXR.)
+//
+// Smoothing: bone heat switches from one bone to the next within a millimetre or two at a
+// joint's palmar crease and at the web between two fingers, and linear blend skinning folds the
+// skin into itself there (measured on the generator's hand at 45 degrees of MCP flexion: 25-80
+// folded edges per finger). The confined weights are diffused over the surface,
+// (M + t L) W' = M W with t = sigma^2 / 2, sigma = smoothing_hand_mm (one more LDLT): the
+// transitions widen to several millimetres, the rows still sum to 1. Then the confinement is
+// applied again by the dominant bone, except that a vertex dominated by a finger's proximal
+// phalanx or metacarpal keeps weight of the neighbouring finger's proximal phalanx (the web's
+// skin follows both fingers); the thumb and the wrist's vertices never take another digit's
+// phalanges.
+//
+// A vertex whose heat leaves it with no
 // weight (a piece of mesh no bone sees) gets weight 1 on its nearest bone: no vertex is unweighted.
 //
 // Deforming bones are the 20 rig joints that have a child (not the tips); bone j is the segment
@@ -49,10 +63,11 @@ struct SkinWeights {
 };
 
 struct SkinOptions {
-  double heat_constant = 1.0;  // c in H = c / d^2 (Baran & Popovic use 1)
-  double min_weight = 0.01;    // influences below this (after normalising) are dropped
-  int max_influences = 4;      // kept per vertex, 1..4
-  bool confine_digits = true;  // phalanges weigh only vertices of their own digit (see header)
+  double heat_constant = 1.0;    // c in H = c / d^2 (Baran & Popovic use 1)
+  double min_weight = 0.01;      // influences below this (after normalising) are dropped
+  int max_influences = 4;        // kept per vertex, 1..4
+  bool confine_digits = true;    // phalanges weigh only vertices of their own digit (see header)
+  double smoothing_hand_mm = 4;  // weight smoothing spread across creases and webs (see header)
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
