@@ -47,6 +47,36 @@ struct MeshAdjacency {
 };
 MeshAdjacency BuildAdjacency(const TriangleMesh& mesh);
 
+// Minimum s-t cut of a graph with non-negative pairwise costs (Dinic's max-flow): minimises
+// sum of unary costs + sum of pairwise costs over binary node states (source or sink side).
+class MinCut {
+ public:
+  explicit MinCut(int num_nodes);
+  // Adds the cost a node pays on either side (any sign: only the difference goes into the graph).
+  void AddUnary(int node, double cost_if_source_side, double cost_if_sink_side);
+  // Adds `cost` (>= 0) paid when `from` is on the source side and `to` on the sink side.
+  void AddPairwise(int from, int to, double cost);
+  // Returns the minimum energy.
+  double Solve();
+  bool OnSinkSide(int node) const;
+
+ private:
+  struct Arc {
+    int to, next;
+    double residual;
+  };
+  static constexpr double kEpsilon = 1e-12;
+  void AddArc(int from, int to, double capacity, double reverse_capacity);
+  bool BuildLevels();
+  double Augment();
+
+  int num_nodes_, source_, sink_;
+  double constant_ = 0;
+  std::vector<int> head_, level_, current_;
+  std::vector<Arc> arcs_;
+  std::vector<bool> source_side_;
+};
+
 // A view that may texture a face.
 struct FaceCandidate {
   int view = 0;
@@ -64,12 +94,15 @@ Candidates CollectCandidates(const TriangleMesh& mesh, const std::vector<Texture
 // Step 3; returns the number of candidates dropped.
 int RejectOutliers(const TextureOptions& options, Candidates* candidates);
 // Step 4: a view per face (-1: no candidate); `changes` counts faces the smoothness moved.
-std::vector<int> SelectViews(const Candidates& candidates, const MeshAdjacency& adjacency,
+std::vector<int> SelectViews(const TriangleMesh& mesh, const std::vector<TextureView>& views,
+                             const std::vector<std::vector<Eigen::Vector2f>>& projections,
+                             const Candidates& candidates, const MeshAdjacency& adjacency,
                              const TextureOptions& options, int* changes);
 
 // Steps 5-7: the atlas and UVs for a labelling.
 TextureResult BuildAtlas(const TriangleMesh& mesh, const std::vector<TextureView>& views,
-                         const std::vector<int>& labels, const MeshAdjacency& adjacency,
+                         const std::vector<int>& labels, const Candidates& candidates,
+                         const MeshAdjacency& adjacency,
                          const std::vector<std::vector<Eigen::Vector2f>>& projections,
                          const TextureOptions& options);
 

@@ -15,11 +15,18 @@ void TextureOptions::Describe(Fields& f) {
   f("texels_per_pixel", texels_per_pixel, "texel density relative to the photo's pixels");
   f("max_view_angle_deg", max_view_angle_deg, "views more oblique to a face are not used, deg");
   f("mask_dilation_px", mask_dilation_px, "hand mask growth before testing face centroids, px");
-  f("smoothness", smoothness, "cost per mesh edge between faces textured by different views");
-  f("icm_sweeps", icm_sweeps, "view labelling sweeps (iterated conditional modes)");
+  f("smoothness", smoothness,
+    "cost per mean-length mesh edge between faces of different views (in median-face data units)");
+  f("seam_colour_weight", seam_colour_weight,
+    "a seam edge costs 1 + this times the views' colour difference along it (grey levels)");
+  f("expansion_cycles", expansion_cycles, "view labelling: alpha-expansion cycles at most");
+  f("min_chart_faces", min_chart_faces,
+    "charts with fewer faces take a neighbouring chart's view when it sees them all");
   f("outlier_min_distance", outlier_min_distance,
     "colour distance (RGB 0..1) from the median never called an outlier");
   f("outlier_mad_factor", outlier_mad_factor, "outlier views: farther than this many MADs");
+  f("seam_blend_rings", seam_blend_rings,
+    "local seam blend: the views of a seam's faces blend over this many vertex rings; 0: off");
   f("padding_px", padding_px, "real image pixels kept around each chart, px");
   f("level_seams", level_seams, "global seam levelling of colour differences between photos");
   f("level_smoothness", level_smoothness, "weight of the in-chart smoothness of the levelling");
@@ -36,9 +43,14 @@ void TextureOptions::Check() const {
   Require(mask_dilation_px >= 0 && mask_dilation_px <= 100, "texture.mask_dilation_px",
           "in [0, 100]");
   Require(smoothness >= 0, "texture.smoothness", ">= 0");
-  Require(icm_sweeps >= 0 && icm_sweeps <= 1000, "texture.icm_sweeps", "in [0, 1000]");
+  Require(seam_colour_weight >= 0, "texture.seam_colour_weight", ">= 0");
+  Require(expansion_cycles >= 0 && expansion_cycles <= 100, "texture.expansion_cycles",
+          "in [0, 100]");
+  Require(min_chart_faces >= 0, "texture.min_chart_faces", ">= 0");
   Require(outlier_min_distance > 0, "texture.outlier_min_distance", "> 0");
   Require(outlier_mad_factor > 0, "texture.outlier_mad_factor", "> 0");
+  Require(seam_blend_rings >= 0 && seam_blend_rings <= 10, "texture.seam_blend_rings",
+          "in [0, 10]");
   Require(padding_px >= 1 && padding_px <= 32, "texture.padding_px", "in [1, 32]");
   Require(level_smoothness > 0, "texture.level_smoothness", "> 0");
 }

@@ -57,9 +57,11 @@ TextureResult BuildTexture(const TriangleMesh& mesh, const std::vector<TextureVi
                 "the mesh stage");
   const int outliers = RejectOutliers(options, &candidates);
   int changes = 0;
-  const std::vector<int> labels = SelectViews(candidates, adjacency, options, &changes);
+  const std::vector<int> labels =
+      SelectViews(mesh, views, projections, candidates, adjacency, options, &changes);
 
-  TextureResult result = BuildAtlas(mesh, views, labels, adjacency, projections, options);
+  TextureResult result =
+      BuildAtlas(mesh, views, labels, candidates, adjacency, projections, options);
   TextureSummary& s = result.summary;
   s.num_faces = static_cast<int>(mesh.faces.size());
   s.num_views = static_cast<int>(views.size());

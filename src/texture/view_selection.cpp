@@ -257,42 +257,269 @@ int RejectOutliers(const TextureOptions& options, Candidates* candidates) {
   return rejected;
 }
 
-std::vector<int> SelectViews(const Candidates& candidates, const MeshAdjacency& adjacency,
-                             const TextureOptions& options, int* changes) {
-  const int nf = static_cast<int>(candidates.size());
-  std::vector<int> labels(nf, -1);
-  std::vector<float> best(nf, 0);
-  for (int f = 0; f < nf; ++f)
-    for (const FaceCandidate& c : candidates[f])
-      if (c.quality > best[f]) {
-        best[f] = c.quality;
-        labels[f] = c.view;
+namespace {
+
+// The labelling energy: data costs per (face, candidate) and Potts costs per mesh edge.
+struct LabellingEnergy {
+  const Candidates& candidates;
+  const MeshAdjacency& adjacency;
+  std::vector<std::vector<float>> data;         // per face, per candidate
+  std::vector<std::array<float, 3>> edge_cost;  // per face edge: Potts cost of a label change
+  // Per face edge: index into edge_colours (-1: a border edge). Per mesh edge: the mean colour
+  // along it in each view that is a candidate of one of its faces.
+  std::vector<std::array<int, 3>> edge_of;
+  std::vector<std::vector<std::pair<int, cv::Vec3f>>> edge_colours;
+  float colour_weight = 0;  // per grey level of RMS colour difference along the edge
+
+  // The cost of the edge k of face f between views a and b: the Potts cost times
+  // 1 + colour_weight * (colour difference of the two views along the edge), so that seams run
+  // where the photos agree (Lempitsky and Ivanov 2007). A metric in (a, b): expansion moves
+  // stay exact.
+  float Pairwise(int f, int k, int a, int b) const {
+    if (a == b) return 0;
+    float cost = edge_cost[f][k];
+    if (colour_weight > 0 && edge_of[f][k] >= 0) {
+      const cv::Vec3f* ca = nullptr;
+      const cv::Vec3f* cb = nullptr;
+      for (const auto& [view, colour] : edge_colours[edge_of[f][k]]) {
+        if (view == a) ca = &colour;
+        if (view == b) cb = &colour;
       }
-  const std::vector<int> initial = labels;
-  const float lambda = static_cast<float>(options.smoothness);
-  for (int sweep = 0; sweep < options.icm_sweeps; ++sweep) {
-    int changed = 0;
-    for (int f = 0; f < nf; ++f) {
-      if (candidates[f].size() < 2) continue;
-      float best_cost = std::numeric_limits<float>::infinity();
-      int best_label = labels[f];
-      for (const FaceCandidate& c : candidates[f]) {
-        float cost = 1 - c.quality / best[f];
-        for (int n : adjacency.face_neighbours[f])
-          if (n >= 0 && labels[n] != c.view) cost += lambda;
-        if (cost < best_cost - 1e-6f || (cost <= best_cost + 1e-6f && c.view == labels[f])) {
-          best_cost = cost;
-          best_label = c.view;
-        }
-      }
-      if (best_label != labels[f]) {
-        labels[f] = best_label;
-        ++changed;
+      if (ca && cb)
+        cost *= 1 + colour_weight * static_cast<float>(cv::norm(*ca - *cb)) / 1.7320508f;
+    }
+    return cost;
+  }
+
+  // Data cost of view `view` for face f; infinity when it is not a candidate.
+  float Data(int f, int view) const {
+    for (size_t i = 0; i < candidates[f].size(); ++i)
+      if (candidates[f][i].view == view) return data[f][i];
+    return std::numeric_limits<float>::infinity();
+  }
+  double Total(const std::vector<int>& labels) const {
+    double e = 0;
+    for (size_t f = 0; f < labels.size(); ++f) {
+      if (labels[f] < 0) continue;
+      e += Data(static_cast<int>(f), labels[f]);
+      for (int k = 0; k < 3; ++k) {
+        const int n = adjacency.face_neighbours[f][k];
+        if (n > static_cast<int>(f) && labels[n] >= 0)
+          e += Pairwise(static_cast<int>(f), k, labels[f], labels[n]);
       }
     }
-    spdlog::debug("texture: ICM sweep {}: {} faces changed view", sweep + 1, changed);
-    if (changed == 0) break;
+    return e;
   }
+};
+
+// The mean colour along every mesh edge (3 samples) in the views that are candidates of its
+// faces.
+void AddEdgeColours(const TriangleMesh& mesh, const std::vector<TextureView>& views,
+                    const std::vector<std::vector<Eigen::Vector2f>>& projections,
+                    LabellingEnergy* energy) {
+  const auto& neighbours = energy->adjacency.face_neighbours;
+  const int nf = static_cast<int>(neighbours.size());
+  energy->edge_of.assign(nf, {-1, -1, -1});
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int n = neighbours[f][k];
+      if (n < 0 || n < f) continue;
+      const int edge = static_cast<int>(energy->edge_colours.size());
+      energy->edge_of[f][k] = edge;
+      for (int kn = 0; kn < 3; ++kn)
+        if (neighbours[n][kn] == f) energy->edge_of[n][kn] = edge;
+      std::vector<int> edge_views;
+      for (const FaceCandidate& c : energy->candidates[f]) edge_views.push_back(c.view);
+      for (const FaceCandidate& c : energy->candidates[n]) edge_views.push_back(c.view);
+      std::sort(edge_views.begin(), edge_views.end());
+      edge_views.erase(std::unique(edge_views.begin(), edge_views.end()), edge_views.end());
+      const int a = mesh.faces[f][k], b = mesh.faces[f][(k + 1) % 3];
+      std::vector<std::pair<int, cv::Vec3f>> colours;
+      for (int v : edge_views) {
+        cv::Vec3f sum(0, 0, 0);
+        for (float t : {0.25f, 0.5f, 0.75f}) {
+          const Eigen::Vector2f p = (1 - t) * projections[v][a] + t * projections[v][b];
+          sum += SampleBilinear(views[v].image, p.x(), p.y());
+        }
+        colours.emplace_back(v, sum / 3.0f);
+      }
+      energy->edge_colours.push_back(std::move(colours));
+    }
+}
+
+// Data cost: the gradient-magnitude integral the face loses against its best view, in units of
+// the median face's best integral (so that a large or detailed face weighs more than a sliver);
+// Potts cost: smoothness times the edge's length over the mean edge length.
+LabellingEnergy MakeEnergy(const TriangleMesh& mesh, const std::vector<TextureView>& views,
+                           const std::vector<std::vector<Eigen::Vector2f>>& projections,
+                           const Candidates& candidates, const MeshAdjacency& adjacency,
+                           const TextureOptions& options) {
+  const double smoothness = options.smoothness;
+  LabellingEnergy energy{candidates, adjacency, {}, {}, {}, {}, 0};
+  const size_t nf = candidates.size();
+  std::vector<float> best(nf, 0), seen_best;
+  for (size_t f = 0; f < nf; ++f) {
+    for (const FaceCandidate& c : candidates[f]) best[f] = std::max(best[f], c.quality);
+    if (!candidates[f].empty()) seen_best.push_back(best[f]);
+  }
+  const float reference = seen_best.empty() ? 1.0f : std::max(1e-6f, Median(seen_best));
+  energy.data.resize(nf);
+  for (size_t f = 0; f < nf; ++f)
+    for (const FaceCandidate& c : candidates[f])
+      energy.data[f].push_back((best[f] - c.quality) / reference);
+  double length_sum = 0;
+  long num_edges = 0;
+  energy.edge_cost.resize(nf);
+  for (size_t f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const float length =
+          (mesh.vertices[mesh.faces[f][k]] - mesh.vertices[mesh.faces[f][(k + 1) % 3]]).norm();
+      energy.edge_cost[f][k] = length;
+      length_sum += length;
+      ++num_edges;
+    }
+  const double scale = smoothness * num_edges / std::max(1e-30, length_sum);
+  for (auto& costs : energy.edge_cost)
+    for (float& c : costs) c = static_cast<float>(c * scale);
+  energy.colour_weight = static_cast<float>(options.seam_colour_weight);
+  if (energy.colour_weight > 0) AddEdgeColours(mesh, views, projections, &energy);
+  return energy;
+}
+
+// One alpha-expansion move (Boykov, Veksler, Zabih 2001): every face that has `alpha` as a
+// candidate may switch to it; the optimal such move is a minimum cut. Returns true when the
+// labelling changed.
+bool ExpandLabel(const LabellingEnergy& energy, int alpha, std::vector<int>* labels) {
+  const int nf = static_cast<int>(labels->size());
+  std::vector<int> node_of(nf, -1), faces;
+  for (int f = 0; f < nf; ++f)
+    if ((*labels)[f] >= 0 && (*labels)[f] != alpha && std::isfinite(energy.Data(f, alpha))) {
+      node_of[f] = static_cast<int>(faces.size());
+      faces.push_back(f);
+    }
+  if (faces.empty()) return false;
+  MinCut cut(static_cast<int>(faces.size()));
+  // Source side: keep the label; sink side: take alpha.
+  for (size_t i = 0; i < faces.size(); ++i) {
+    const int f = faces[i], label = (*labels)[f];
+    double keep = energy.Data(f, label), take = energy.Data(f, alpha);
+    for (int k = 0; k < 3; ++k) {
+      const int n = energy.adjacency.face_neighbours[f][k];
+      if (n < 0 || (*labels)[n] < 0) continue;
+      const int other = (*labels)[n];
+      if (node_of[n] < 0) {  // a fixed neighbour (its label, or alpha already)
+        keep += energy.Pairwise(f, k, label, other);
+        take += energy.Pairwise(f, k, alpha, other);
+      } else if (n > f) {
+        // E(keep, keep) = A, E(keep, take) = B, E(take, keep) = C, E(take, take) = 0:
+        // A + (C - A) x_f - C x_n + (B + C - A) (1 - x_f) x_n, B + C - A >= 0 (a metric).
+        const double a = energy.Pairwise(f, k, label, other);
+        const double b = energy.Pairwise(f, k, label, alpha);
+        const double c = energy.Pairwise(f, k, alpha, other);
+        take += c - a;
+        cut.AddUnary(node_of[n], c, 0);
+        cut.AddPairwise(static_cast<int>(i), node_of[n], std::max(0.0, b + c - a));
+      }
+    }
+    cut.AddUnary(static_cast<int>(i), keep, take);
+  }
+  cut.Solve();
+  bool changed = false;
+  for (size_t i = 0; i < faces.size(); ++i)
+    if (cut.OnSinkSide(static_cast<int>(i))) {
+      (*labels)[faces[i]] = alpha;
+      changed = true;
+    }
+  return changed;
+}
+
+// Charts (edge-connected faces of one view) smaller than min_faces move, whole, to the view of
+// the neighbouring chart they share the longest border with, when that view sees all their
+// faces. Returns the number of faces moved.
+int MergeSmallCharts(const LabellingEnergy& energy, int min_faces, std::vector<int>* labels) {
+  const int nf = static_cast<int>(labels->size());
+  const auto& neighbours = energy.adjacency.face_neighbours;
+  int moved = 0;
+  for (int pass = 0; pass < 4; ++pass) {
+    std::vector<int> chart_of(nf, -1);
+    int moved_this_pass = 0;
+    for (int seed = 0; seed < nf; ++seed) {
+      if (chart_of[seed] >= 0 || (*labels)[seed] < 0) continue;
+      const int label = (*labels)[seed];
+      std::vector<int> faces = {seed};
+      chart_of[seed] = seed;
+      std::map<int, float> border;  // neighbouring view -> border length (Potts cost)
+      for (size_t i = 0; i < faces.size(); ++i)
+        for (int k = 0; k < 3; ++k) {
+          const int n = neighbours[faces[i]][k];
+          if (n < 0 || (*labels)[n] < 0) continue;
+          if ((*labels)[n] != label) {
+            border[(*labels)[n]] += energy.edge_cost[faces[i]][k];
+          } else if (chart_of[n] < 0) {
+            chart_of[n] = seed;
+            faces.push_back(n);
+          }
+        }
+      if (static_cast<int>(faces.size()) >= min_faces) continue;
+      std::vector<std::pair<float, int>> order;
+      for (const auto& [view, length] : border) order.emplace_back(-length, view);
+      std::sort(order.begin(), order.end());
+      for (const auto& [length, view] : order) {
+        const bool sees_all = std::all_of(
+            faces.begin(), faces.end(), [&](int f) { return std::isfinite(energy.Data(f, view)); });
+        if (!sees_all) continue;
+        for (int f : faces) (*labels)[f] = view;
+        moved_this_pass += static_cast<int>(faces.size());
+        break;
+      }
+    }
+    moved += moved_this_pass;
+    if (moved_this_pass == 0) break;
+  }
+  return moved;
+}
+
+}  // namespace
+
+std::vector<int> SelectViews(const TriangleMesh& mesh, const std::vector<TextureView>& views,
+                             const std::vector<std::vector<Eigen::Vector2f>>& projections,
+                             const Candidates& candidates, const MeshAdjacency& adjacency,
+                             const TextureOptions& options, int* changes) {
+  const int nf = static_cast<int>(candidates.size());
+  const LabellingEnergy energy =
+      MakeEnergy(mesh, views, projections, candidates, adjacency, options);
+  std::vector<int> labels(nf, -1);
+  int num_views = 0;
+  for (int f = 0; f < nf; ++f) {
+    float best = std::numeric_limits<float>::infinity();
+    for (size_t i = 0; i < candidates[f].size(); ++i) {
+      num_views = std::max(num_views, candidates[f][i].view + 1);
+      if (energy.data[f][i] < best) {
+        best = energy.data[f][i];
+        labels[f] = candidates[f][i].view;
+      }
+    }
+  }
+  const std::vector<int> initial = labels;
+  double e = energy.Total(labels);
+  spdlog::debug("texture: labelling energy {:.1f} (best views)", e);
+  for (int cycle = 0; cycle < options.expansion_cycles; ++cycle) {
+    const double before = e;
+    for (int alpha = 0; alpha < num_views; ++alpha) {
+      std::vector<int> trial = labels;
+      if (!ExpandLabel(energy, alpha, &trial)) continue;
+      const double after = energy.Total(trial);
+      if (after < e) {
+        e = after;
+        labels = std::move(trial);
+      }
+    }
+    spdlog::debug("texture: expansion cycle {}: energy {:.1f}", cycle + 1, e);
+    if (e > before - 1e-4 * std::abs(before)) break;
+  }
+  const int merged = MergeSmallCharts(energy, options.min_chart_faces, &labels);
+  spdlog::debug("texture: {} faces of small charts merged into neighbours, energy {:.1f}", merged,
+                energy.Total(labels));
   *changes = 0;
   for (int f = 0; f < nf; ++f) *changes += labels[f] != initial[f];
   return labels;

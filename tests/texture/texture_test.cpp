@@ -6,7 +6,11 @@
 
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <random>
+#include <set>
+#include <tuple>
 
+#include "../../src/texture/internal.h"
 #include "../eval/test_meshes.h"
 #include "handrig/core/error.h"
 #include "handrig/geometry/raycast.h"
@@ -48,14 +52,17 @@ void CastPixels(const RayCaster& caster, const Shot& shot, Fn&& fn) {
     }
 }
 
-TextureView Photograph(const TriangleMesh& mesh, const Shot& shot, const std::string& name) {
+using PatternFn = cv::Vec3b (*)(const Eigen::Vector3f&);
+
+TextureView Photograph(const TriangleMesh& mesh, const Shot& shot, const std::string& name,
+                       PatternFn pattern = Pattern) {
   const RayCaster caster(mesh.vertices, mesh.faces);
   TextureView view{name, shot.camera, shot.pose,
                    cv::Mat(shot.camera.height, shot.camera.width, CV_8UC3, kBackground),
                    cv::Mat(shot.camera.height, shot.camera.width, CV_8UC1, cv::Scalar(0))};
   CastPixels(caster, shot, [&](int x, int y, const RayHit& hit, const Eigen::Vector3f& p) {
     if (!hit.hit()) return;
-    view.image.at<cv::Vec3b>(y, x) = Pattern(p);
+    view.image.at<cv::Vec3b>(y, x) = pattern(p);
     view.mask.at<uint8_t>(y, x) = 255;
   });
   return view;
@@ -115,10 +122,11 @@ std::vector<Eigen::Vector3d> Ring(int n, double radius, double height, double ph
 }
 
 std::vector<TextureView> PhotographAll(const TriangleMesh& mesh,
-                                       const std::vector<Eigen::Vector3d>& eyes) {
+                                       const std::vector<Eigen::Vector3d>& eyes,
+                                       PatternFn pattern = Pattern) {
   std::vector<TextureView> views;
   for (size_t i = 0; i < eyes.size(); ++i)
-    views.push_back(Photograph(mesh, ShotFrom(eyes[i]), "view_" + std::to_string(i)));
+    views.push_back(Photograph(mesh, ShotFrom(eyes[i]), "view_" + std::to_string(i), pattern));
   return views;
 }
 
@@ -160,6 +168,8 @@ TEST(BuildTexture, FacesNoViewSeesAreColouredNotBlack) {
       PhotographAll(sphere, {{4, 0, 0.5}, {3.5, 1.5, 0}, {3.5, -1.5, -0.5}});
   const TextureResult tex = BuildTexture(sphere, views, {});
   EXPECT_GT(tex.summary.num_unseen_faces, static_cast<int>(sphere.faces.size()) / 4);
+  // Laid out in a few plane charts (normals within 50 deg of each seed's), not one per face.
+  EXPECT_LE(tex.summary.num_unseen_charts, 12) << tex.summary.num_unseen_faces << " unseen faces";
   const Shot back = ShotFrom({-4, 0, 0});
   cv::Mat rendered;
   const cv::Mat image = RenderTextured(sphere, tex, back, &rendered);
@@ -238,7 +248,7 @@ TEST(BuildTexture, AnOccluderInOnePhotoIsRejected) {
                  std::to_string(without) + " -> " + std::to_string(with));
   EXPECT_EQ(rejected_none, 0);
   EXPECT_GT(rejected, 0);
-  EXPECT_LT(without, 15)
+  EXPECT_LT(without, 20)  // 16.8 dB: the seam blend mixes other views in near its seams
       << "the spoiled photo is the best view: it must be chosen without the test";
   EXPECT_GT(with, 28);
 }
@@ -254,6 +264,140 @@ TEST(BuildTexture, BadInputIsAClearError) {
   TextureOptions bad;
   bad.atlas_size = 1000;
   EXPECT_THROW(bad.Check(), InputError);
+}
+
+// The vertices a glTF exporter writes: one per distinct (mesh vertex, UV).
+size_t SplitVertices(const TriangleMesh& mesh, const TextureResult& tex) {
+  std::set<std::tuple<int, float, float>> split;
+  for (size_t f = 0; f < mesh.faces.size(); ++f)
+    for (int k = 0; k < 3; ++k)
+      split.emplace(mesh.faces[f][k], tex.corner_uvs[3 * f + k].x(), tex.corner_uvs[3 * f + k].y());
+  return split.size();
+}
+
+// A sphere whose vertices are moved radially at random (by up to `amplitude` of the radius):
+// face normals scatter by tens of degrees, as on a reconstructed mesh.
+TriangleMesh NoisySphere(int levels, float amplitude) {
+  TriangleMesh mesh = testing::Icosphere(levels);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<float> u(-amplitude, amplitude);
+  for (Eigen::Vector3f& v : mesh.vertices) v *= 1 + u(rng);
+  return mesh;
+}
+
+TEST(BuildTexture, OneViewSeeingEveryFaceGivesOneChart) {
+  // A cap of the sphere that one camera sees whole, and two more cameras nearly as well.
+  TriangleMesh sphere = testing::Icosphere(4);
+  TriangleMesh cap;
+  cap.vertices = sphere.vertices;
+  for (const Eigen::Vector3i& f : sphere.faces)
+    if ((sphere.vertices[f[0]] + sphere.vertices[f[1]] + sphere.vertices[f[2]]).x() > 3 * 0.6f)
+      cap.faces.push_back(f);
+  const TextureResult one = BuildTexture(cap, PhotographAll(cap, {{4, 0, 0}}), {});
+  EXPECT_EQ(one.summary.num_charts, 1);
+  const TextureResult three =
+      BuildTexture(cap, PhotographAll(cap, {{4, 0, 0}, {3.9, 0.8, 0.3}, {3.9, -0.6, -0.5}}), {});
+  EXPECT_EQ(three.summary.num_unseen_faces, 0);
+  EXPECT_LE(three.summary.num_charts, 2) << "every view sees every face: no reason for confetti";
+}
+
+TEST(BuildTexture, ChartsStayFewOnANoisyMesh) {
+  // Noisy normals give each face its own set of candidate views; per-face choices (the best view,
+  // or ICM from it) make confetti. The labelling and the chart merging must not.
+  const TriangleMesh mesh = NoisySphere(4, 0.015f);
+  const std::vector<TextureView> views = PhotographAll(mesh, SurroundingEyes());
+  const TextureResult tex = BuildTexture(mesh, views, {});
+  const size_t split = SplitVertices(mesh, tex);
+  RecordProperty("charts", tex.summary.num_charts);
+  RecordProperty("split_vertices_ratio", std::to_string(double(split) / mesh.vertices.size()));
+  EXPECT_LE(tex.summary.num_charts, 40) << "5120 faces, 16 views";
+  EXPECT_LT(double(split) / mesh.vertices.size(), 1.3);
+  // Still the texture of those photos.
+  const Shot held_out = ShotFrom({2.2, 2.0, 0.4});
+  const TextureView truth = Photograph(mesh, held_out, "truth");
+  cv::Mat rendered;
+  const cv::Mat image = RenderTextured(mesh, tex, held_out, &rendered);
+  const double psnr = Psnr(image, truth.image, Interior(rendered));
+  RecordProperty("held_out_psnr_db", std::to_string(psnr));
+  EXPECT_GT(psnr, 35);
+}
+
+// Squares of 8 known colours, 0.25 wide in x/y/z: sharp edges everywhere.
+cv::Vec3b Checker(const Eigen::Vector3f& p) {
+  const int i = static_cast<int>(std::floor(p.x() * 4) + std::floor(p.y() * 4) * 3 +
+                                 std::floor(p.z() * 4) * 5);
+  static const cv::Vec3b kColours[8] = {{200, 40, 40},   {40, 200, 40},  {40, 40, 200},
+                                        {200, 200, 40},  {200, 40, 200}, {40, 200, 200},
+                                        {230, 230, 230}, {20, 20, 20}};
+  return kColours[((i % 8) + 8) % 8];
+}
+
+TEST(BuildTexture, CheckerOfKnownColoursIsReproduced) {
+  const TriangleMesh sphere = testing::Icosphere(5);
+  const TextureResult tex =
+      BuildTexture(sphere, PhotographAll(sphere, SurroundingEyes(), Checker), {});
+  EXPECT_EQ(tex.summary.num_unseen_faces, 0);
+  const Shot held_out = ShotFrom({2.2, 2.0, 0.4});
+  const TextureView truth = Photograph(sphere, held_out, "truth", Checker);
+  cv::Mat rendered;
+  const cv::Mat image = RenderTextured(sphere, tex, held_out, &rendered);
+  // Away from the squares' edges (2 px) the colour is the square's, within a few levels.
+  cv::Mat edges, grey;
+  cv::cvtColor(truth.image, grey, cv::COLOR_BGR2GRAY);
+  cv::Canny(grey, edges, 10, 30);
+  cv::dilate(edges, edges, cv::Mat::ones(5, 5, CV_8UC1));
+  const cv::Mat flat = Interior(rendered) & ~edges;
+  ASSERT_GT(cv::countNonZero(flat), 5000);
+  int wrong = 0;
+  for (int y = 0; y < image.rows; ++y)
+    for (int x = 0; x < image.cols; ++x)
+      if (flat.at<uint8_t>(y, x) && cv::norm(cv::Vec3f(image.at<cv::Vec3b>(y, x)) -
+                                             cv::Vec3f(truth.image.at<cv::Vec3b>(y, x))) > 12)
+        ++wrong;
+  EXPECT_LT(wrong, cv::countNonZero(flat) / 200) << wrong << " of " << cv::countNonZero(flat);
+  const double psnr = Psnr(image, truth.image, Interior(rendered));
+  RecordProperty("checker_psnr_db", std::to_string(psnr));
+  EXPECT_GT(psnr, 20) << "edges included (resampled twice): measured 22.7 dB when written";
+}
+
+TEST(MinCut, MatchesBruteForceOnSmallGraphs) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> cost(-2, 3), positive(0, 2);
+  for (int trial = 0; trial < 50; ++trial) {
+    const int n = 2 + trial % 7;
+    std::vector<std::array<double, 2>> unary(n);
+    std::vector<std::tuple<int, int, double>> pairs;
+    texture_internal::MinCut cut(n);
+    for (int i = 0; i < n; ++i) {
+      unary[i] = {cost(rng), cost(rng)};
+      cut.AddUnary(i, unary[i][0], unary[i][1]);
+    }
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        if (i != j && positive(rng) < 0.8) {
+          pairs.emplace_back(i, j, positive(rng));
+          cut.AddPairwise(i, j, std::get<2>(pairs.back()));
+        }
+    const double energy = cut.Solve();
+    double best = 1e30;
+    int best_mask = 0;
+    for (int mask = 0; mask < (1 << n); ++mask) {  // bit set: sink side
+      double e = 0;
+      for (int i = 0; i < n; ++i) e += unary[i][(mask >> i) & 1];
+      for (const auto& [i, j, c] : pairs)
+        if (!((mask >> i) & 1) && ((mask >> j) & 1)) e += c;
+      if (e < best) {
+        best = e;
+        best_mask = mask;
+      }
+    }
+    ASSERT_NEAR(energy, best, 1e-9) << "trial " << trial;
+    double e = 0;  // the returned partition has the minimum energy (ties may differ)
+    for (int i = 0; i < n; ++i) e += unary[i][cut.OnSinkSide(i)];
+    for (const auto& [i, j, c] : pairs)
+      if (!cut.OnSinkSide(i) && cut.OnSinkSide(j)) e += c;
+    ASSERT_NEAR(e, best, 1e-9) << "trial " << trial << ", brute-force partition " << best_mask;
+  }
 }
 
 TEST(CornerUvs, RoundTripAndMalformedFiles) {

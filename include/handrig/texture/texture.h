@@ -25,25 +25,36 @@
 //     10 % toward the centroid) are not occluded (embree shadow rays against the mesh itself).
 //  2. Data term: the gradient magnitude integral over the face's projection (Sobel on grey, plus 1
 //     grey level per pixel so that the projected area decides where the skin has no texture):
-//     large for close, frontal, sharp views. Cost = 1 - quality / best quality of that face.
+//     large for close, frontal, sharp views.
 //  3. Photo-consistency: with >= 3 candidates, a view whose mean colour over the face is farther
 //     than max(outlier_min_distance, outlier_mad_factor * MAD) from the per-channel median is
 //     dropped (shadows, highlights, an occluder the mesh does not know of).
-//  4. Labelling: Potts smoothness (smoothness per edge whose faces take different views),
-//     minimised by iterated conditional modes from the best-quality labelling.
-//  5. Charts: edge-connected faces with the same view; UVs are the projections into that view;
-//     each chart's image rectangle (plus padding_px of real image around it) is copied into a
-//     square power-of-two atlas (shelf packing). The atlas is the smallest power of two that
-//     holds every chart at the photo's resolution (texels_per_pixel), at most atlas_size; above
-//     that the charts are scaled down uniformly.
+//  4. Labelling: Potts smoothness (smoothness per mean-length mesh edge whose faces take different
+//     views, in units of the median face's best gradient integral; the data cost is the integral
+//     a face loses against its best view), minimised by alpha-expansion (Boykov, Veksler, Zabih
+//     2001: graph cuts over the faces that have the expanded view as a candidate) from the
+//     best-quality labelling; then charts of fewer than min_chart_faces faces take, whole, the
+//     view of the neighbouring chart they share the longest border with when it sees them all.
+//  5. Segments: edge-connected faces with the same view; faces no view sees in edge-connected
+//     groups whose normals are within 50 deg of their seed's. UV charts: segments, laid out by
+//     projection into their view (or orthographically onto the plane normal to the seed's normal,
+//     at half the seen texel density); small charts then join a neighbouring chart whose layout
+//     carries them (in its image, facing the same way, not overlapping its faces, at >= 1/4 of
+//     the projected area their own view gives them): their faces keep their colour source and
+//     are resampled from it (barycentric), so UV charts are few and large. Each chart's
+//     rectangle (plus padding_px of real image around it) is copied into a square power-of-two
+//     atlas (shelf packing). The atlas is the smallest power of two that holds every chart at
+//     the photo's resolution (texels_per_pixel), at most atlas_size; above that the charts are
+//     scaled down uniformly.
 //  6. Seam levelling (global, as mvs-texturing): an additive colour correction per (vertex,
-//     chart), least squares on the colour differences of the charts meeting at each seam vertex
-//     plus level_smoothness times the differences of neighbouring corrections inside a chart;
-//     interpolated over each chart's triangles in the atlas (barycentric), which also blends the
+//     segment), least squares on the colour differences of the segments meeting at each seam
+//     vertex plus level_smoothness times the differences of neighbouring corrections inside a
+//     segment; interpolated over each face in the atlas (barycentric), which also blends the
 //     colours locally toward the seams.
 //  7. Faces that no view sees get vertex colours diffused (harmonic interpolation on the mesh
-//     graph) from the levelled colours of the seen vertices, painted into small atlas patches:
-//     never black. Unused atlas texels get the mean hand colour (mip-maps do not darken).
+//     graph) from the levelled colours of the seen vertices, interpolated over their texels:
+//     never black. Texels around faces not textured by their chart's photo get their colours
+//     (grown); unused atlas texels get the mean hand colour (mip-maps do not darken).
 #include <Eigen/Core>
 #include <cstdint>
 #include <opencv2/core.hpp>
@@ -62,10 +73,13 @@ struct TextureOptions {
   double texels_per_pixel = 1.0;      // texel density relative to the chosen photo's pixels
   double max_view_angle_deg = 75;     // views more oblique to a face are not candidates
   int mask_dilation_px = 4;           // the hand mask is grown by this before testing centroids
-  double smoothness = 0.5;            // Potts cost per mesh edge between different views
-  int icm_sweeps = 10;                // labelling sweeps (stops earlier when nothing changes)
+  double smoothness = 0.5;            // Potts cost per mean-length mesh edge between two views
+  double seam_colour_weight = 0;      // seam cost grows by this per grey level the views differ
+  int expansion_cycles = 5;           // alpha-expansion cycles (stops earlier at convergence)
+  int min_chart_faces = 50;           // smaller charts move to a neighbour's view seeing them all
   double outlier_min_distance = 0.1;  // colour distance (RGB, 0..1) never called an outlier
   double outlier_mad_factor = 3;      // outliers: farther than this many MADs from the median
+  int seam_blend_rings = 2;           // views blend across seams over this many vertex rings
   int padding_px = 3;                 // real image pixels kept around each chart, px
   // Global seam levelling (step 6). Off by default: on samples/hand24 (one exposure for all
   // photos) it lowers the re-rendering PSNR from 23.4 to 19.5 dB, because the seam differences
@@ -91,6 +105,7 @@ struct TextureSummary {
   int num_views = 0;
   int num_views_used = 0;  // views that texture at least one face
   int num_charts = 0;
+  int num_unseen_charts = 0;       // of num_charts: charts of faces no view sees
   int num_unseen_faces = 0;        // coloured by diffusion
   int num_outlier_rejections = 0;  // (face, view) candidates dropped as photo-inconsistent
   int num_label_changes = 0;       // faces whose view the smoothness term changed
