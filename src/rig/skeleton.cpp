@@ -149,13 +149,90 @@ std::optional<Eigen::Vector3d> CentreInCrossSection(
       a += c * c.transpose();
       b += chord.mid * c;
     }
-    const Eigen::Vector2d step = a.ldlt().solve(b);
-    p += step.x() * u1 + step.y() * u2;
+    Eigen::Vector3d step3 = [&] {
+      const Eigen::Vector2d step = a.ldlt().solve(b);
+      return Eigen::Vector3d(step.x() * u1 + step.y() * u2);
+    }();
+    // In the palm only the thickness is measured: the chords tilted up to 37 degrees from it
+    // must not walk the joint across the palm's width.
+    if (thickness_only) step3 = step3.dot(*thickness_only) * *thickness_only;
+    p += step3;
+    const Eigen::Vector3d& step = step3;
     measured = true;
     if (step.norm() < params.tolerance) break;
   }
   if (!measured) return std::nullopt;
   return p;
+}
+
+// Moves p to the centre of a finger's cross-section perpendicular to `axis` from the surfaces a
+// capture sees: laterally, the midpoint of the chord across the finger's width; dorsally, half
+// that width below the back of the finger (a finger's cross-section at a joint is about as deep
+// as it is wide). A hand photographed on a table never shows its palmar side: there the mesh is
+// the visual hull's or the table cut's guess and the full cross-section's centre sinks toward
+// the palm (measured 3-5 mm on hand24).
+std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, Eigen::Vector3d p,
+                                                        const Eigen::Vector3d& axis,
+                                                        const Eigen::Vector3d& dorsal_hint,
+                                                        const CentringParams& params) {
+  const Eigen::Vector3d dorsal = (dorsal_hint - dorsal_hint.dot(axis) * axis).normalized();
+  const Eigen::Vector3d lateral = axis.cross(dorsal).normalized();
+  for (int it = 0; it < params.iterations; ++it) {
+    const MeshProbe::Chord across = probe.ChordAlong(p, lateral, params.max_dist);
+    if (!across.valid) return std::nullopt;
+    p += across.mid * lateral;
+    const RayHit back = probe.First(p, dorsal, 0, params.max_dist);
+    if (!back.hit() || back.normal.cast<double>().dot(dorsal) <= 0) return std::nullopt;
+    const double step_dorsal = back.distance - 0.5 * across.length;
+    p += step_dorsal * dorsal;
+    if (std::abs(across.mid) + std::abs(step_dorsal) < params.tolerance) break;
+  }
+  return p;
+}
+
+// Along each digit, the inner joints (finger PIP and DIP, thumb IP) where the detection and the
+// digit's proportions agree best. The detector places these joints along the finger less well
+// than across it (on hand24, DIPs 4-8 mm short of the joint centres while 1 mm off the axis),
+// while the digit's base (centred) and tip (fitted to the surface) bound the chain well. Each
+// joint's arclength along the chain base -> tip is the inverse-variance mean of the detected
+// one and the anatomical share of the chain (Buchholz 1992 segment ratios), then the joint is put
+// back on the chain's polyline at that arclength.
+void PlaceAlongDigits(const SkeletonOptions& options, double mm,
+                      const std::array<RigJointSource, kNumDetectedJoints>& source,
+                      std::array<Eigen::Vector3d, kNumDetectedJoints>* joints) {
+  if (options.along_proportion_sd_hand_mm <= 0) return;
+  const double var_detected = std::pow(options.along_detection_sd_hand_mm * mm, 2);
+  const double var_proportion = std::pow(options.along_proportion_sd_hand_mm * mm, 2);
+  const double w_proportion = var_detected / (var_detected + var_proportion);
+  auto& q = *joints;
+  for (int digit = 0; digit < kNumRigDigits; ++digit) {
+    // The chain: thumb MCP -> IP -> TIP; fingers MCP -> PIP -> DIP -> TIP.
+    std::vector<int> chain;
+    for (int k = digit == 0 ? 1 : 0; k < 4; ++k) chain.push_back(Detected(digit, k));
+    if (source[chain.back()] != RigJointSource::kFitted) continue;  // no reliable tip
+    std::vector<double> arc = {0}, share = {0};
+    for (size_t i = 1; i < chain.size(); ++i) {
+      arc.push_back(arc.back() + (q[chain[i]] - q[chain[i - 1]]).norm());
+      share.push_back(share.back() + kDetectedBoneRatio[chain[i]]);
+    }
+    const std::vector<Eigen::Vector3d> polyline = [&] {
+      std::vector<Eigen::Vector3d> out;
+      for (int j : chain) out.push_back(q[j]);
+      return out;
+    }();
+    auto point_at = [&](double t) {
+      for (size_t i = 1; i < polyline.size(); ++i)
+        if (t <= arc[i] || i + 1 == polyline.size()) {
+          const double u = (t - arc[i - 1]) / std::max(arc[i] - arc[i - 1], 1e-12);
+          return Eigen::Vector3d(polyline[i - 1] + u * (polyline[i] - polyline[i - 1]));
+        }
+      return polyline.back();
+    };
+    for (size_t i = 1; i + 1 < chain.size(); ++i) {
+      const double anatomical = share[i] / share.back() * arc.back();
+      q[chain[i]] = point_at((1 - w_proportion) * arc[i] + w_proportion * anatomical);
+    }
+  }
 }
 
 // Estimated hand length from every detected bone: median of length / expected ratio.
@@ -274,6 +351,13 @@ void SkeletonOptions::Describe(Fields& f) {
   f("tip_inset_hand_mm", tip_inset_hand_mm,
     "tip joints lie this far inside the fingertip's end; mm at a 185 mm hand");
   f("min_confidence", min_confidence, "joints detected with less confidence count as missing");
+  f("finger_centring", finger_centring,
+    "finger PIP/DIP centres: below_dorsal_surface (half the width under the back of the finger; "
+    "for captures that never see the palm) or cross_section (all chords)");
+  f("along_detection_sd_hand_mm", along_detection_sd_hand_mm,
+    "uncertainty of a detected PIP/DIP/IP along its finger; mm at a 185 mm hand");
+  f("along_proportion_sd_hand_mm", along_proportion_sd_hand_mm,
+    "uncertainty of the same joint placed by the finger's proportions (0: not used); hand mm");
   f("bone_ratio_tolerance", bone_ratio_tolerance,
     "warn when a bone's length differs from the anatomical proportion by more than this fraction");
   f("max_outside_fraction", max_outside_fraction,
@@ -289,6 +373,8 @@ void SkeletonOptions::Check() const {
   Require(tip_inset_hand_mm >= 0 && tip_inset_hand_mm < 10, "skeleton.tip_inset_hand_mm",
           "in [0, 10)");
   Require(min_confidence >= 0 && min_confidence <= 1, "skeleton.min_confidence", "in [0, 1]");
+  Require(along_detection_sd_hand_mm > 0, "skeleton.along_detection_sd_hand_mm", "> 0");
+  Require(along_proportion_sd_hand_mm >= 0, "skeleton.along_proportion_sd_hand_mm", ">= 0");
   Require(bone_ratio_tolerance > 0, "skeleton.bone_ratio_tolerance", "> 0");
   Require(max_outside_fraction >= 0 && max_outside_fraction <= 1, "skeleton.max_outside_fraction",
           "in [0, 1]");
@@ -386,11 +472,16 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
     for (int j = 0; j < kNumDetectedJoints; ++j) {
       if (DetectedIsTip(j)) continue;
       const bool in_palm = j > 0 && DetectedParent(j) == 0;  // finger MCPs, thumb CMC
+      const bool below_dorsal = options.finger_centring == FingerCentring::kBelowDorsalSurface;
+      const bool finger_phalanx = j > 4 && !in_palm;  // finger PIP, DIP
       const Eigen::Vector3d axis = axis_at(current, j);
-      const std::optional<Eigen::Vector3d> c = CentreInCrossSection(
-          probe, current[j], axis, params,
-          in_palm ? std::optional<Eigen::Vector3d>((dorsal - dorsal.dot(axis) * axis).normalized())
-                  : std::nullopt);
+      const std::optional<Eigen::Vector3d> c =
+          below_dorsal && finger_phalanx
+              ? CentreBelowDorsalSurface(probe, current[j], axis, dorsal, params)
+              : CentreInCrossSection(probe, current[j], axis, params,
+                                     in_palm ? std::optional<Eigen::Vector3d>(
+                                                   (dorsal - dorsal.dot(axis) * axis).normalized())
+                                             : std::nullopt);
       if (c && (*c - p[j]).norm() <= max_shift && probe.Inside(*c)) {
         centred[j] = *c;
         if (detected[j]) source[j] = RigJointSource::kCentred;
@@ -431,6 +522,8 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
           "joint {} could not be centred inside the mesh{}; kept where "
           "detected",
           RigJointName(RigJointFromDetected(j)), probe.Inside(p[j]) ? "" : " (it lies outside)"));
+
+  PlaceAlongDigits(options, mm, source, &centred);
 
   // The 25 rig joints.
   for (int j = 0; j < kNumDetectedJoints; ++j) {

@@ -103,14 +103,31 @@ struct Skeleton {
   std::vector<std::string> warnings;  // plausibility problems, fallbacks
 };
 
+// How finger PIP and DIP joints are centred in the mesh.
+enum class FingerCentring { kBelowDorsalSurface, kCrossSection };
+template <>
+struct EnumNames<FingerCentring> {
+  static constexpr std::array<std::pair<FingerCentring, const char*>, 2> kNames{
+      {{FingerCentring::kBelowDorsalSurface, "below_dorsal_surface"},  // lateral chord + back
+       {FingerCentring::kCrossSection, "cross_section"}}};             // all chords
+};
+
 struct SkeletonOptions {
   int centring_directions = 12;  // chord directions in each cross-section (over 180 degrees)
   int centring_iterations = 3;   // re-measure the cross-section at the moved joint
   double max_centring_shift_hand_mm = 12;  // a larger move is refused (joint kept, warning)
   double tip_inset_hand_mm = 1.0;          // tip joint lies this far inside the fingertip's end
   double min_confidence = 0.2;             // joints detected with less are treated as missing
-  double bone_ratio_tolerance = 0.35;      // |bone / expected - 1| above this warns (Buchholz 1992)
-  double max_outside_fraction = 0.1;       // a bone with more of its length outside the mesh warns
+  // Finger PIP/DIP: centred laterally on the finger's width and half that width below the back
+  // of the finger (the palmar side of a hand on a table is never seen), or in the full section.
+  FingerCentring finger_centring = FingerCentring::kBelowDorsalSurface;
+  // Inner joints of a digit (finger PIP, DIP; thumb IP) along the digit: the inverse-variance
+  // mean of where they were detected and where the digit's proportions put them between its
+  // centred base and fitted tip. The sds are of the position along the finger, hand mm.
+  double along_detection_sd_hand_mm = 5;     // MediaPipe's along-finger error (hand24: 3-8 mm)
+  double along_proportion_sd_hand_mm = 2.5;  // between adults (Buchholz 1992 ratio sds); 0: off
+  double bone_ratio_tolerance = 0.35;  // |bone / expected - 1| above this warns (Buchholz 1992)
+  double max_outside_fraction = 0.1;   // a bone with more of its length outside the mesh warns
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
