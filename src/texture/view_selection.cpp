@@ -515,7 +515,7 @@ std::vector<int> SelectViews(const TriangleMesh& mesh, const std::vector<Texture
       }
     }
     spdlog::debug("texture: expansion cycle {}: energy {:.1f}", cycle + 1, e);
-    if (e > before - 1e-4 * std::abs(before)) break;
+    if (e > before - 1e-3 * std::abs(before)) break;  // < 0.1 %: converged
   }
   const int merged = MergeSmallCharts(energy, options.min_chart_faces, &labels);
   spdlog::debug("texture: {} faces of small charts merged into neighbours, energy {:.1f}", merged,

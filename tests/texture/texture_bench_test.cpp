@@ -1,5 +1,6 @@
 // Speed of BuildTexture on a standard capture (on demand, needs bench/tmp/captures from
-// scripts/bench.sh):
+// scripts/bench.sh, or HANDRIG_TEXTURE_BENCH_CAPTURE=DIR from
+// `handrig synth DIR --views 50 --size 1600x1200 --pose spread --seed 1`):
 //   ./test_texture --gtest_also_run_disabled_tests --gtest_filter=*Bench*
 // The GT hand mesh is clustered down to about 40 000 faces and textured from the capture's 50
 // photos (GT cameras and masks), i.e. issue 8's speed case: <= 60 s for 40 000 faces, N = 50.
@@ -10,6 +11,7 @@
 #include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <set>
+#include <spdlog/spdlog.h>
 
 #include "handrig/core/threads.h"
 #include "handrig/io/colmap_model.h"
@@ -52,8 +54,10 @@ TriangleMesh Cluster(const TriangleMesh& in, float cell) {
 }
 
 TEST(TextureBench, DISABLED_FortyThousandFacesFiftyViews) {
+  const char* capture_env = std::getenv("HANDRIG_TEXTURE_BENCH_CAPTURE");  // another capture
   const std::filesystem::path capture =
-      std::filesystem::path(HANDRIG_SOURCE_DIR) / "bench/tmp/captures/spread50";
+      capture_env ? std::filesystem::path(capture_env)
+                  : std::filesystem::path(HANDRIG_SOURCE_DIR) / "bench/tmp/captures/spread50";
   if (!std::filesystem::exists(capture / "gt/hand_mesh.ply")) GTEST_SKIP() << "no " << capture;
   const TriangleMesh full = ReadPlyMesh(capture / "gt/hand_mesh.ply");
   TriangleMesh mesh = full;
@@ -79,6 +83,7 @@ TEST(TextureBench, DISABLED_FortyThousandFacesFiftyViews) {
   });
   const double load_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - t_load).count();
+  if (std::getenv("HANDRIG_TEXTURE_BENCH_DEBUG")) spdlog::set_level(spdlog::level::debug);
   const auto start = std::chrono::steady_clock::now();
   const TextureResult r = BuildTexture(mesh, views, {});
   const double seconds =

@@ -100,7 +100,11 @@ TEST(WorkspaceProbe, DISABLED_WhereTheTextureLosesDb) {
   if (out_env) fs::create_directories(out_env);
 
   const fs::path root = ws_env ? ws_env : gt_env;
-  const TriangleMesh mesh = ReadPlyMesh(root / (ws_env ? "mesh/hand.ply" : "gt/hand_mesh.ply"));
+  // HANDRIG_TEXTURE_MESH: another mesh in the same frame (e.g. the GT mesh moved into the
+  // workspace's frame: pose error without mesh error).
+  const char* mesh_env = std::getenv("HANDRIG_TEXTURE_MESH");
+  const TriangleMesh mesh = ReadPlyMesh(
+      mesh_env ? fs::path(mesh_env) : root / (ws_env ? "mesh/hand.ply" : "gt/hand_mesh.ply"));
   const SparseModel model = ReadSparseModel(root / (ws_env ? "dense/sparse" : "gt"));
   const fs::path photos = root / (ws_env ? "dense/images" : "images");
   const fs::path masks = root / (ws_env ? "segment/masks" : "gt/masks");

@@ -72,7 +72,7 @@ struct TextureOptions {
   int holdout_every = 0;              // every k-th view (by name) is not used (eval); 0: none
   double texels_per_pixel = 1.0;      // texel density relative to the chosen photo's pixels
   double max_view_angle_deg = 75;     // views more oblique to a face are not candidates
-  int mask_dilation_px = 4;           // the hand mask is grown by this before testing centroids
+  int mask_dilation_px = 2;           // the hand mask is grown by this before testing centroids
   double smoothness = 0.5;            // Potts cost per mean-length mesh edge between two views
   double seam_colour_weight = 0;      // seam cost grows by this per grey level the views differ
   int expansion_cycles = 5;           // alpha-expansion cycles (stops earlier at convergence)
