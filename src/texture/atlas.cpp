@@ -583,19 +583,57 @@ void ApplyCorrection(const TriangleMesh& mesh, const Chart& c, const std::vector
 }
 
 // Vertex colours (levelled) of the seen vertices, harmonic interpolation for the others.
+// The border of the seen region is where a mesh that is a little too large takes the colour of
+// what lies beside the hand (the table): a seen vertex next to an unseen one whose colour is an
+// outlier among the seen vertices' (farther than max(kSourceOutlierLevels, 3 MADs) from their
+// median) is not a source of the diffusion (the unseen region would get blotches of it); nor,
+// then, such a vertex next to it (3 rings).
+constexpr float kSourceOutlierLevels = 40;
+
 std::vector<cv::Vec3f> DiffuseVertexColours(const MeshAdjacency& adjacency, const Levelling& l) {
   const int nv = static_cast<int>(l.unknown.size());
   std::vector<cv::Vec3f> colour(nv, cv::Vec3f(0, 0, 0));
+  std::vector<bool> known(nv, false);
+  for (int v = 0; v < nv; ++v) {
+    if (l.unknown[v].empty()) continue;
+    for (const auto& [chart, i] : l.unknown[v]) colour[v] += l.colour[i] + l.correction[i];
+    colour[v] /= static_cast<float>(l.unknown[v].size());
+    known[v] = true;
+  }
+  std::vector<float> channel[3], distance;
+  for (int v = 0; v < nv; ++v)
+    if (known[v])
+      for (int ch = 0; ch < 3; ++ch) channel[ch].push_back(colour[v][ch]);
+  if (!channel[0].empty()) {
+    cv::Vec3f median;
+    for (int ch = 0; ch < 3; ++ch) {
+      auto mid = channel[ch].begin() + channel[ch].size() / 2;
+      std::nth_element(channel[ch].begin(), mid, channel[ch].end());
+      median[ch] = *mid;
+    }
+    for (int v = 0; v < nv; ++v)
+      if (known[v]) distance.push_back(static_cast<float>(cv::norm(colour[v] - median)));
+    auto mid = distance.begin() + distance.size() / 2;
+    std::nth_element(distance.begin(), mid, distance.end());
+    const float limit = std::max(kSourceOutlierLevels, 3 * 1.4826f * *mid);
+    for (int ring = 0; ring < 3; ++ring) {  // a few rings in from the border
+      std::vector<bool> dropped(nv, false);
+      for (int v = 0; v < nv; ++v) {
+        if (!known[v] || cv::norm(colour[v] - median) <= limit) continue;
+        for (int u : adjacency.vertex_neighbours[v]) dropped[v] = dropped[v] || !known[u];
+      }
+      for (int v = 0; v < nv; ++v)
+        if (dropped[v]) known[v] = false;
+    }
+  }
   std::vector<int> free_index(nv, -1);
   cv::Vec3d mean(0, 0, 0);
   int num_known = 0, num_free = 0;
   for (int v = 0; v < nv; ++v) {
-    if (l.unknown[v].empty()) {
+    if (!known[v]) {
       free_index[v] = num_free++;
       continue;
     }
-    for (const auto& [chart, i] : l.unknown[v]) colour[v] += l.colour[i] + l.correction[i];
-    colour[v] /= static_cast<float>(l.unknown[v].size());
     mean += cv::Vec3d(colour[v]);
     ++num_known;
   }
