@@ -195,9 +195,14 @@ TEST(RigSynth, SkinnedFistMatchesTheGeneratorsFist) {
 }
 
 // Edges of the mesh that pierce a triangle they do not belong to (their first
-// vertices in `where`, when given).
+// vertices in `where`, when given). With `rest`, only piercings where some vertex
+// moved from it count: the generator's flat wrist cut has near-coincident faces
+// whose ray tests flip with float rounding alone (one static wrist edge otherwise
+// counts as a fold of the index and of the ring finger).
 int SelfIntersections(const std::vector<Eigen::Vector3f> &v, const std::vector<Eigen::Vector3i> &f,
-                      std::vector<int> *where = nullptr) {
+                      std::vector<int> *where = nullptr,
+                      const std::vector<Eigen::Vector3f> *rest = nullptr) {
+  auto moved = [&](int i) { return !rest || (v[i] - (*rest)[i]).norm() > 1e-6f; };
   const RayCaster caster(v, f);
   std::set<std::pair<int, int>> edges;
   for (const Eigen::Vector3i &t : f)
@@ -214,6 +219,7 @@ int SelfIntersections(const std::vector<Eigen::Vector3f> &v, const std::vector<E
       if (!hit.hit()) break;
       const Eigen::Vector3i &t = f[hit.triangle];
       if ((t.array() != a).all() && (t.array() != b).all()) {
+        if (!(moved(a) || moved(b) || moved(t[0]) || moved(t[1]) || moved(t[2]))) break;
         ++count;
         if (where) where->insert(where->end(), {a, t[0]});
         break;
@@ -227,12 +233,10 @@ int SelfIntersections(const std::vector<Eigen::Vector3f> &v, const std::vector<E
 // Each finger flexed 45 degrees at all three joints: the skin must not fold
 // into itself (the LBS collapse at a joint's crease). Edges of one finger
 // piercing a neighbour's surface are contacts, not folds: the generator's
-// fingers touch at their bases, so they are counted apart. DISABLED: not met
-// yet (measured 0 / 59 / 113 / 161 / 80 folding edges for thumb..pinky, at the
-// palmar creases of the MCP and PIP joints: linear blend skinning loses volume
-// there). Enable when the rig corrects the creases (e.g. helper bones or
-// corrective weights).
-TEST(RigSynth, DISABLED_NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
+// fingers touch at their bases, so they are counted apart. (Before the skin's
+// weight smoothing: 0 / 59 / 113 / 161 / 80 folding edges for thumb..pinky at the
+// MCP creases and webs; the pinky also flexed into the ring finger.)
+TEST(RigSynth, NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
   const PosedHands &h = Hands();
   DetectedJoints joints;
   for (int d = 0; d < kNumDetectedJoints; ++d) {
@@ -249,7 +253,7 @@ TEST(RigSynth, DISABLED_NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
       pose[RigDigitJoint(digit, k)] = Eigen::AngleAxisd(-M_PI / 4, Eigen::Vector3d::UnitX());
     const auto posed = SkinVertices(h.rest.mesh.vertices, w, SkinningTransforms(s, pose));
     std::vector<int> where;
-    SelfIntersections(posed, h.rest.mesh.faces, &where);
+    SelfIntersections(posed, h.rest.mesh.faces, &where, &h.rest.mesh.vertices);
     int folds = 0, contacts = 0;
     for (size_t i = 0; i + 1 < where.size(); i += 2) {
       const int a = digit_of(where[i]), b = digit_of(where[i + 1]);
