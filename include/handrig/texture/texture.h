@@ -49,11 +49,15 @@
 //  6. Seam levelling (global, as mvs-texturing): an additive colour correction per (vertex,
 //     segment), least squares on the colour differences of the segments meeting at each seam
 //     vertex plus level_smoothness times the differences of neighbouring corrections inside a
-//     segment; interpolated over each face in the atlas (barycentric), which also blends the
-//     colours locally toward the seams.
+//     segment; interpolated over each face in the atlas (barycentric). Off by default.
+//     Local seam blend (seam_blend_rings): per vertex, the share of each view among the labels
+//     of its faces, smoothed over the rings; a face near a seam blends the views it is a
+//     candidate of by those weights (barycentric per texel), so colours change continuously
+//     across a seam instead of jumping.
 //  7. Faces that no view sees get vertex colours diffused (harmonic interpolation on the mesh
-//     graph) from the levelled colours of the seen vertices, interpolated over their texels:
-//     never black. Texels around faces not textured by their chart's photo get their colours
+//     graph) from the levelled colours of the seen vertices (border vertices with outlier
+//     colours - the table beside a slightly too large mesh - left out), interpolated over their
+//     texels: never black. Texels around faces not textured by their chart's photo get their colours
 //     (grown); unused atlas texels get the mean hand colour (mip-maps do not darken).
 #include <Eigen/Core>
 #include <cstdint>
