@@ -193,6 +193,14 @@ Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const Gr
   return json;
 }
 
+Json EvaluateMasksBeyondCut(const fs::path& workspace, const GroundTruth& gt,
+                            const Sim3& gt_from_rec) {
+  std::optional<GtWristCut> cut;
+  if (const auto plane = WristCutInGtFrame(workspace, gt_from_rec))
+    cut = GtWristCut{&gt.hand_mesh, plane->first, plane->second};
+  return EvaluateMasks(workspace, gt.dir, gt.model, gt_from_rec, cut);
+}
+
 Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_from_rec) {
   if (!gt.joints) return Missing("the ground truth has no joints.json");
   HandJoints joints;
@@ -375,7 +383,7 @@ Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir, const 
     return EvaluateJoints(workspace / "rig" / "skeleton.json", gt, gt_from_rec);
   });
   report["masks"] = Section("masks", needs({"segment"}),
-                            [&] { return EvaluateMasks(workspace, gt.dir, gt.model, gt_from_rec); });
+                            [&] { return EvaluateMasksBeyondCut(workspace, gt, gt_from_rec); });
   report["texture"] = Section("texture", needs({"mesh", "texture"}),
                               [&] { return EvaluateTexture(workspace, gt, gt_from_rec); });
   return report;

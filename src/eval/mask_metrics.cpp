@@ -5,13 +5,35 @@
 
 #include "handrig/core/error.h"
 #include "handrig/eval/alignment.h"
+#include "cast_region.h"
 
 namespace handrig {
 
 namespace fs = std::filesystem;
 
+namespace {
+
+cv::Mat ProximalHandPixels(const cv::Mat& gt_mask, const PosedCamera& gt, const GtWristCut& cut,
+                           const RayCaster& caster) {
+  cv::Mat proximal(gt_mask.size(), CV_8UC1, cv::Scalar(0));
+  const Eigen::Vector3d centre = CameraCenter(gt.cam_from_world);
+  const Eigen::Matrix3d world_from_cam = gt.cam_from_world.rotation.toRotationMatrix().transpose();
+  eval_internal::CastRegion(
+      caster, gt.camera, gt.cam_from_world, gt_mask > 127, [&](int x, int y, const RayHit& hit) {
+        if (!hit.hit()) return;
+        const Eigen::Vector3d direction =
+            world_from_cam * CameraRayFromImage(gt.camera, {x + 0.5, y + 0.5});
+        const Eigen::Vector3d point = centre + hit.distance * direction;
+        if (cut.normal.dot(point) < cut.offset) proximal.at<uint8_t>(y, x) = 255;
+      });
+  return proximal;
+}
+
+}  // namespace
+
 MaskScore CompareMasks(const cv::Mat& rec_mask, const PosedCamera& rec, const cv::Mat& gt_mask,
-                       const FloatMap& gt_depth, const PosedCamera& gt, const Sim3& gt_from_rec) {
+                       const FloatMap& gt_depth, const PosedCamera& gt, const Sim3& gt_from_rec,
+                       const cv::Mat& ignore) {
   HR_CHECK(rec_mask.type() == CV_8UC1 && rec_mask.cols == rec.camera.width &&
                rec_mask.rows == rec.camera.height,
            "the reconstructed mask must be CV_8UC1 of its camera's size");
@@ -20,13 +42,15 @@ MaskScore CompareMasks(const cv::Mat& rec_mask, const PosedCamera& rec, const cv
                (gt_depth.width == 0 ||
                 (gt_depth.width == gt.camera.width && gt_depth.height == gt.camera.height)),
            "the GT mask and depth map must have the GT camera's size");
+  HR_CHECK(ignore.empty() || (ignore.type() == CV_8UC1 && ignore.size() == gt_mask.size()),
+           "the ignore mask must be CV_8UC1 of the GT camera's size");
   const Rigid3d rec_from_gt_world = TransformCamFromWorld(gt_from_rec, rec.cam_from_world);
   const Rigid3d gt_world_from_cam = gt.cam_from_world.Inverse();
   MaskScore s;
-  s.rec_pixels = cv::countNonZero(rec_mask > 127);
   for (int row = 0; row < gt_mask.rows; ++row) {
     const uint8_t* gt_row = gt_mask.ptr<uint8_t>(row);
     for (int col = 0; col < gt_mask.cols; ++col) {
+      if (!ignore.empty() && ignore.at<uint8_t>(row, col)) continue;
       const bool in_gt = gt_row[col] > 127;
       bool in_rec = false;
       const float z = gt_depth.width > 0 ? gt_depth.at(row, col) : 1.0f;
@@ -46,6 +70,7 @@ MaskScore CompareMasks(const cv::Mat& rec_mask, const PosedCamera& rec, const cv
         }
       }
       s.gt_pixels += in_gt;
+      s.rec_pixels += in_rec;
       s.intersection += in_gt && in_rec;
       s.union_pixels += in_gt || in_rec;
     }
@@ -54,9 +79,19 @@ MaskScore CompareMasks(const cv::Mat& rec_mask, const PosedCamera& rec, const cv
   return s;
 }
 
+cv::Mat ProximalHandPixels(const cv::Mat& gt_mask, const PosedCamera& gt, const GtWristCut& cut) {
+  HR_CHECK(cut.gt_hand != nullptr, "the wrist cut needs the GT hand mesh");
+  const RayCaster caster(cut.gt_hand->vertices, cut.gt_hand->faces);
+  return ProximalHandPixels(gt_mask, gt, cut, caster);
+}
+
 nlohmann::json EvaluateMasks(const fs::path& workspace, const fs::path& gt_dir,
-                             const SparseModel& gt_model, const Sim3& gt_from_rec) {
+                             const SparseModel& gt_model, const Sim3& gt_from_rec,
+                             const std::optional<GtWristCut>& cut) {
   const SparseModel dense = ReadSparseModel(workspace / "dense" / "sparse");
+  std::optional<RayCaster> gt_caster;
+  if (cut) gt_caster.emplace(cut->gt_hand->vertices, cut->gt_hand->faces);
+  double proximal_fraction = 0;
   std::vector<MaskScore> scores;
   for (const ImagePair& pair : MatchImagesByStem(dense, gt_model)) {
     const Image& gt_image = gt_model.images.at(pair.gt_image_id);
@@ -76,10 +111,14 @@ nlohmann::json EvaluateMasks(const fs::path& workspace, const fs::path& gt_dir,
         {rec_image.cam_from_world_rotation, rec_image.cam_from_world_translation}};
     const PosedCamera gt{gt_model.cameras.at(gt_image.camera_id),
                          {gt_image.cam_from_world_rotation, gt_image.cam_from_world_translation}};
+    const cv::Mat ignore = cut ? ProximalHandPixels(gt_mask, gt, *cut, *gt_caster) : cv::Mat();
     MaskScore s = CompareMasks(rec_mask, rec, gt_mask,
                                fs::exists(depth_path) ? ReadColmapMap(depth_path) : FloatMap{}, gt,
-                               gt_from_rec);
+                               gt_from_rec, ignore);
     if (s.union_pixels == 0) continue;
+    const int gt_hand_pixels = cv::countNonZero(gt_mask > 127);
+    if (cut && gt_hand_pixels > 0)
+      proximal_fraction += static_cast<double>(cv::countNonZero(ignore)) / gt_hand_pixels;
     s.name = rec_image.name;
     scores.push_back(s);
   }
@@ -109,6 +148,9 @@ nlohmann::json EvaluateMasks(const fs::path& workspace, const fs::path& gt_dir,
           {"precision_mean", precision},
           {"recall_mean", recall},
           {"worst_view", worst->name},
+          {"wrist_cut", cut ? "applied: GT hand pixels proximal to the cut left out"
+                            : "not applied (segment/segment.json has no wrist_cut)"},
+          {"proximal_fraction_mean", proximal_fraction / n},
           {"per_view", per_view}};
 }
 

@@ -9,33 +9,13 @@
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/eval/image_metrics.h"
+#include "cast_region.h"
 
 namespace handrig {
 
 namespace {
 
-// Calls fn(col, row, hit) for the pixels of `region` (all when empty).
-template <class Fn>
-void CastRegion(const RayCaster& caster, const Camera& camera, const Rigid3d& cam_from_world,
-                const cv::Mat& region, Fn&& fn) {
-  const Eigen::Matrix3d world_from_cam = cam_from_world.rotation.toRotationMatrix().transpose();
-  const Eigen::Vector3f centre = CameraCenter(cam_from_world).cast<float>();
-  std::vector<Ray> rays;
-  std::vector<Eigen::Vector2i> pixels;
-  for (int y = 0; y < camera.height; ++y)
-    for (int x = 0; x < camera.width; ++x) {
-      if (!region.empty() && region.at<uint8_t>(y, x) == 0) continue;
-      Ray ray;
-      ray.origin = centre;
-      ray.direction =
-          (world_from_cam * CameraRayFromImage(camera, {x + 0.5, y + 0.5})).cast<float>();
-      rays.push_back(ray);
-      pixels.emplace_back(x, y);
-    }
-  std::vector<RayHit> hits(rays.size());
-  caster.IntersectBatch(rays, hits);
-  for (size_t i = 0; i < hits.size(); ++i) fn(pixels[i].x(), pixels[i].y(), hits[i]);
-}
+using eval_internal::CastRegion;
 
 double Median(std::vector<double> v) {
   if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
