@@ -57,6 +57,7 @@ nlohmann::json SummaryJson(const TextureSummary& s) {
           {"views_used", s.num_views_used},
           {"charts", s.num_charts},
           {"unseen_faces", s.num_unseen_faces},
+          {"unseen_charts", s.num_unseen_charts},
           {"outlier_rejections", s.num_outlier_rejections},
           {"label_changes", s.num_label_changes},
           {"mean_candidates", s.mean_candidates},
