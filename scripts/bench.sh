@@ -28,7 +28,7 @@ mkdir -p "$tmp" bench/results
 #  - `colmap poisson_mesher` on the run's segment/hand_points.ply, in WS/anchors/colmap_poisson.ply
 #    (the time it takes is in poisson_seconds.txt).
 run_anchors() {
-  local ws=$1 gt=$2 anchors=$1/anchors
+  local ws=$1 capture=$2 anchors=$1/anchors gt=$2/gt
   mkdir -p "$anchors"
   local mapper=$anchors/mapper
   rm -rf "$mapper" && mkdir -p "$mapper"
@@ -77,7 +77,7 @@ for c in "${captures[@]}"; do
     # The 1-minute load average before and after: other work on the machine skews the times.
     echo "$load_before $(cut -d' ' -f1 /proc/loadavg)" >"$ws/load.txt"
     "$handrig" eval -w "$ws" --gt "$capture/gt" --json "$ws/eval.json" >/dev/null 2>&1 || true
-    [ "$r" = 1 ] && run_anchors "$ws" "$capture/gt"
+    [ "$r" = 1 ] && run_anchors "$ws" "$capture"
     results+=("$name:$views:$pose:$ws")
   done
 done
