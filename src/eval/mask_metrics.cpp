@@ -16,15 +16,15 @@ namespace {
 cv::Mat ProximalHandPixels(const cv::Mat& gt_mask, const PosedCamera& gt, const GtWristCut& cut,
                            const RayCaster& caster) {
   cv::Mat proximal(gt_mask.size(), CV_8UC1, cv::Scalar(0));
-  const Eigen::Vector3d centre = CameraCenter(gt.cam_from_world);
-  const Eigen::Matrix3d world_from_cam = gt.cam_from_world.rotation.toRotationMatrix().transpose();
+  const TriangleMesh& mesh = *cut.gt_hand;
   eval_internal::CastRegion(
       caster, gt.camera, gt.cam_from_world, gt_mask > 127, [&](int x, int y, const RayHit& hit) {
         if (!hit.hit()) return;
-        const Eigen::Vector3d direction =
-            world_from_cam * CameraRayFromImage(gt.camera, {x + 0.5, y + 0.5});
-        const Eigen::Vector3d point = centre + hit.distance * direction;
-        if (cut.normal.dot(point) < cut.offset) proximal.at<uint8_t>(y, x) = 255;
+        const Eigen::Vector3i& f = mesh.faces[hit.triangle];
+        const Eigen::Vector2f& b = hit.barycentric;
+        const Eigen::Vector3f point = (1 - b.x() - b.y()) * mesh.vertices[f[0]] +
+                                      b.x() * mesh.vertices[f[1]] + b.y() * mesh.vertices[f[2]];
+        if (cut.normal.dot(point.cast<double>()) < cut.offset) proximal.at<uint8_t>(y, x) = 255;
       });
   return proximal;
 }
