@@ -1,4 +1,4 @@
-#include "handrig/synth/marching_cubes.h"
+#include "handrig/geometry/marching_cubes.h"
 
 #include <gtest/gtest.h>
 

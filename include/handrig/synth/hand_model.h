@@ -13,9 +13,9 @@
 #include <Eigen/Core>
 #include <array>
 
+#include "handrig/geometry/marching_cubes.h"
 #include "handrig/io/ply.h"
 #include "handrig/synth/hand_anatomy.h"
-#include "handrig/synth/marching_cubes.h"
 
 namespace handrig {
 
