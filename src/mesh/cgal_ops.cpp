@@ -2,8 +2,6 @@
 #include "cgal_ops.h"
 
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
-#include <CGAL/IO/facets_in_complex_2_to_triangle_mesh.h>
-#include <CGAL/Implicit_surface_3.h>
 #include <CGAL/Poisson_reconstruction_function.h>
 #include <CGAL/Polygon_mesh_processing/border.h>
 #include <CGAL/Polygon_mesh_processing/clip.h>
@@ -14,8 +12,8 @@
 #include <CGAL/Polygon_mesh_processing/repair_polygon_soup.h>
 #include <CGAL/Polygon_mesh_processing/triangulate_hole.h>
 #include <CGAL/Surface_mesh.h>
-#include <CGAL/Surface_mesh_default_triangulation_3.h>
-#include <CGAL/make_surface_mesh.h>
+#include <CGAL/Surface_mesh_simplification/Policies/Edge_collapse/Count_stop_predicate.h>
+#include <CGAL/Surface_mesh_simplification/edge_collapse.h>
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -25,6 +23,7 @@
 #include <utility>
 
 #include "handrig/core/error.h"
+#include "handrig/core/threads.h"
 
 namespace handrig::mesh_internal {
 namespace {
@@ -76,14 +75,13 @@ TriangleMesh FromCgal(const Mesh& mesh) {
 
 }  // namespace
 
-TriangleMesh PoissonReconstruct(const std::vector<Eigen::Vector3d>& points,
-                                const std::vector<Eigen::Vector3d>& normals,
-                                const PoissonParams& params) {
+PoissonValues EvaluatePoisson(const std::vector<Eigen::Vector3d>& points,
+                              const std::vector<Eigen::Vector3d>& normals,
+                              const Eigen::Vector3d& origin, double voxel,
+                              const std::array<int, 3>& n,
+                              const std::vector<Eigen::Vector3d>& probes) {
   using PointWithNormal = std::pair<Point, Vector>;
   using Function = CGAL::Poisson_reconstruction_function<K>;
-  using Tr = CGAL::Surface_mesher::Surface_mesh_default_triangulation_3_generator<K>::Type;
-  using C2t3 = CGAL::Surface_mesh_complex_2_in_triangulation_3<Tr>;
-  using Surface = CGAL::Implicit_surface_3<K, Function>;
   std::vector<PointWithNormal> input;
   input.reserve(points.size());
   for (size_t i = 0; i < points.size(); ++i)
@@ -94,54 +92,22 @@ TriangleMesh PoissonReconstruct(const std::vector<Eigen::Vector3d>& points,
   if (!function.compute_implicit_function())
     throw Error("mesh: Poisson reconstruction failed", "CGAL's linear solver did not converge",
                 "check that the hand points have consistent normals");
-  // The meshed function: Poisson's (negative inside) limited by the bound.
-  auto value = [&function, &params](const Point& p) -> double {
-    const double f = function(p);
-    if (!params.bound) return f;
-    return std::max(f, params.bound(Eigen::Vector3d(p.x(), p.y(), p.z())));
-  };
-  Point inner = function.get_inner_point();
-  if (params.bound && !(value(inner) < 0)) {
-    // Poisson's inner point was carved away: the deepest of the points pushed inward.
-    double best = 0;
-    for (size_t i = 0; i < points.size(); i += std::max<size_t>(1, points.size() / 2000)) {
-      const Eigen::Vector3d q = points[i] - 2 * params.spacing * normals[i];
-      const Point c(q.x(), q.y(), q.z());
-      const double v = value(c);
-      if (v < best) {
-        best = v;
-        inner = c;
+  PoissonValues out;
+  out.grid.resize(static_cast<size_t>(n[0]) * n[1] * n[2]);
+  // One copy per slab: each keeps its own locate hint (the triangulation is shared, read only),
+  // and walking a slab in order keeps the hint next to the query.
+  ParallelFor(0, n[2], [&](int k) {
+    const Function f = function;
+    for (int j = 0; j < n[1]; ++j)
+      for (int i = 0; i < n[0]; ++i) {
+        const Eigen::Vector3d p = origin + voxel * Eigen::Vector3d(i, j, k);
+        out.grid[(static_cast<size_t>(k) * n[1] + j) * n[0] + i] =
+            static_cast<float>(f(Point(p.x(), p.y(), p.z())));
       }
-    }
-    if (!(best < 0))
-      throw Error("mesh: no point is inside both the Poisson surface and the hand masks",
-                  "the masks and the points disagree everywhere",
-                  "check segment/masks, or set mesh.carve_min_views=0");
-  }
-  // A sphere around the inner point that holds all the points (and their surface).
-  double radius2 = 0;
-  for (const auto& p : points)
-    radius2 =
-        std::max(radius2, (p - Eigen::Vector3d(inner.x(), inner.y(), inner.z())).squaredNorm());
-  const K::Sphere_3 bsphere = function.bounding_sphere();
-  const double sphere_radius = params.bound ? 1.2 * std::sqrt(radius2) + 10 * params.spacing
-                                            : 5.0 * std::sqrt(bsphere.squared_radius());
-  const double dichotomy_error = params.distance * params.spacing / 1000.0;
-  const Surface surface(value, K::Sphere_3(inner, sphere_radius * sphere_radius),
-                        dichotomy_error / sphere_radius);
-  const CGAL::Surface_mesh_default_criteria_3<Tr> criteria(
-      params.angle_deg, params.radius * params.spacing, params.distance * params.spacing);
-  Tr tr;
-  C2t3 c2t3(tr);
-  CGAL::make_surface_mesh(c2t3, surface, criteria, CGAL::Manifold_with_boundary_tag());
-  if (tr.number_of_vertices() == 0)
-    throw Error("mesh: Poisson reconstruction produced no surface",
-                "the implicit function has "
-                "no zero level set inside its bounding sphere",
-                "check the hand points' normals");
-  Mesh mesh;
-  CGAL::facets_in_complex_2_to_triangle_mesh(c2t3, mesh);
-  return FromCgal(mesh);
+  });
+  out.probes.reserve(probes.size());
+  for (const auto& p : probes) out.probes.push_back(function(Point(p.x(), p.y(), p.z())));
+  return out;
 }
 
 RepairStats RepairMesh(TriangleMesh* in, int max_hole_edges) {
@@ -176,6 +142,16 @@ RepairStats RepairMesh(TriangleMesh* in, int max_hole_edges) {
   mesh.collect_garbage();
   *in = FromCgal(mesh);
   return stats;
+}
+
+void SimplifyMesh(TriangleMesh* in, int target_faces) {
+  namespace SMS = CGAL::Surface_mesh_simplification;
+  Mesh mesh = ToCgal(*in);
+  // A closed triangle mesh has 3/2 edges per face.
+  const SMS::Count_stop_predicate<Mesh> stop(static_cast<std::size_t>(1.5 * target_faces));
+  SMS::edge_collapse(mesh, stop);
+  mesh.collect_garbage();
+  *in = FromCgal(mesh);
 }
 
 void ClipWithPlane(TriangleMesh* in, const Eigen::Vector3d& normal, double offset) {

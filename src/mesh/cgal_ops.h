@@ -2,28 +2,27 @@
 // The mesh module's CGAL operations, behind plain data types (CGAL's headers stay in
 // cgal_ops.cpp: compile time).
 #include <Eigen/Core>
-#include <functional>
+#include <array>
 #include <vector>
 
 #include "handrig/io/ply.h"
 
 namespace handrig::mesh_internal {
 
-struct PoissonParams {
-  double spacing = 0;  // model units
-  double angle_deg = 20, radius = 2.5, distance = 0.25;
-  // Optional: the region the surface may enclose, as a function of a world point that is > 0
-  // outside it (model units). The meshed solid is {Poisson inside} ∩ {bound <= 0}: the zero set
-  // of max(poisson, bound), closed where the bound cuts (a flat cap on a plane).
-  std::function<double(const Eigen::Vector3d&)> bound;
+// CGAL's Poisson indicator function of oriented points (negative inside, 0 at the points on
+// average, arbitrary scale) at the points of a grid and at extra probe points. The grid point
+// (i, j, k) is origin + voxel (i, j, k), value index (k n[1] + j) n[0] + i. Evaluated in parallel
+// (ParallelFor, one copy of the function per slab); the values do not depend on the thread
+// count. Throws Error when CGAL's solver fails.
+struct PoissonValues {
+  std::vector<float> grid;
+  std::vector<double> probes;
 };
-
-// CGAL Poisson reconstruction of oriented points; throws Error when CGAL fails. The mesher starts
-// from a point inside the solid: Poisson's inner point, or else the best of the points pushed
-// inward along their normals.
-TriangleMesh PoissonReconstruct(const std::vector<Eigen::Vector3d>& points,
-                                const std::vector<Eigen::Vector3d>& normals,
-                                const PoissonParams& params);
+PoissonValues EvaluatePoisson(const std::vector<Eigen::Vector3d>& points,
+                              const std::vector<Eigen::Vector3d>& normals,
+                              const Eigen::Vector3d& origin, double voxel,
+                              const std::array<int, 3>& n,
+                              const std::vector<Eigen::Vector3d>& probes);
 
 struct RepairStats {
   int components = 0;  // before keeping the largest
@@ -32,6 +31,10 @@ struct RepairStats {
 
 // Largest component only, non-manifold vertices split, holes of <= max_hole_edges filled.
 RepairStats RepairMesh(TriangleMesh* mesh, int max_hole_edges);
+
+// CGAL's edge collapse (Lindstrom-Turk cost and placement) down to about target_faces. Every
+// collapse passes the link condition, so a closed 2-manifold keeps its genus and components.
+void SimplifyMesh(TriangleMesh* mesh, int target_faces);
 
 // Keeps normal . x - offset >= 0, closed when the mesh was closed.
 void ClipWithPlane(TriangleMesh* mesh, const Eigen::Vector3d& normal, double offset);

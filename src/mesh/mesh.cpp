@@ -1,6 +1,5 @@
 #include "handrig/mesh/mesh.h"
 
-#include <meshoptimizer.h>
 #include <spdlog/spdlog.h>
 
 #include <Eigen/Geometry>
@@ -12,7 +11,10 @@
 #include <unordered_map>
 
 #include "cgal_ops.h"
+#include "grid_topology.h"
 #include "handrig/core/error.h"
+#include "handrig/core/threads.h"
+#include "handrig/geometry/marching_cubes.h"
 #include "mask_hull.h"
 
 namespace handrig {
@@ -172,37 +174,6 @@ void TaubinSmooth(TriangleMesh* m, int iterations, double lambda, double mu) {
   }
 }
 
-// meshoptimizer's quadric edge collapse to about target_faces, then unused vertices dropped.
-void Decimate(TriangleMesh* m, int target_faces) {
-  if (static_cast<int>(m->faces.size()) <= target_faces) return;
-  std::vector<unsigned int> indices;
-  indices.reserve(m->faces.size() * 3);
-  for (const auto& f : m->faces)
-    for (int k = 0; k < 3; ++k) indices.push_back(static_cast<unsigned int>(f[k]));
-  std::vector<unsigned int> out(indices.size());
-  float error = 0;
-  const size_t n = meshopt_simplify(out.data(), indices.data(), indices.size(),
-                                    m->vertices[0].data(), m->vertices.size(),
-                                    sizeof(Eigen::Vector3f), static_cast<size_t>(target_faces) * 3,
-                                    /*target_error=*/0.01f, 0, &error);
-  out.resize(n);
-  std::vector<int> remap(m->vertices.size(), -1);
-  TriangleMesh r;
-  for (size_t i = 0; i + 2 < out.size(); i += 3) {
-    Eigen::Vector3i f;
-    for (int k = 0; k < 3; ++k) {
-      int& id = remap[out[i + k]];
-      if (id < 0) {
-        id = static_cast<int>(r.vertices.size());
-        r.vertices.push_back(m->vertices[out[i + k]]);
-      }
-      f[k] = id;
-    }
-    r.faces.push_back(f);
-  }
-  *m = std::move(r);
-}
-
 void ComputeVertexNormals(TriangleMesh* m) {
   m->normals.assign(m->vertices.size(), Eigen::Vector3f::Zero());
   for (const auto& f : m->faces) {
@@ -284,6 +255,97 @@ size_t RemoveCarvedSamples(const mesh_internal::MaskHull& hull, double margin, S
   const size_t removed = s->points.size() - kept.points.size();
   *s = std::move(kept);
   return removed;
+}
+
+// The grid that holds the meshed region: the bound's box and two voxels more (its border points
+// are outside).
+mesh_internal::ValueGrid MakeGrid(const Eigen::AlignedBox3d& box, double voxel) {
+  mesh_internal::ValueGrid g;
+  g.voxel = voxel;
+  g.origin = box.min().array() - 2 * voxel;
+  for (int a = 0; a < 3; ++a)
+    g.n[a] = static_cast<int>(std::ceil((box.max()[a] - box.min()[a]) / voxel)) + 5;
+  return g;
+}
+
+// Poisson's value over its median gradient at the samples: roughly a signed distance near the
+// surface, in model units, so that it can be compared with the bound's distances.
+double PoissonScale(double spacing, const std::vector<double>& probes) {
+  std::vector<double> gradient;
+  for (size_t i = 0; 2 * i + 1 < probes.size(); ++i)
+    gradient.push_back((probes[2 * i + 1] - probes[2 * i]) / (2 * spacing));
+  std::nth_element(gradient.begin(), gradient.begin() + gradient.size() / 2, gradient.end());
+  const double g = gradient.empty() ? 0 : gradient[gradient.size() / 2];
+  if (!(g > 0))
+    throw Error("mesh: the Poisson function does not grow along the normals",
+                "the hand points' normals point inward or are inconsistent",
+                "check the fused cloud's normals");
+  return g;
+}
+
+// The meshed function max(Poisson, bound) on a grid of `voxel` (model units, < 0 inside). The
+// bound is evaluated only where Poisson is inside or within two voxels of its surface (elsewhere
+// the maximum is outside anyway).
+mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound, double voxel,
+                                        double spacing) {
+  mesh_internal::ValueGrid g = MakeGrid(bound.box, voxel);
+  std::vector<Eigen::Vector3d> probes;
+  const size_t step = std::max<size_t>(1, s.points.size() / 4000);
+  for (size_t i = 0; i < s.points.size(); i += step) {
+    probes.push_back(s.points[i] - spacing * s.normals[i]);
+    probes.push_back(s.points[i] + spacing * s.normals[i]);
+  }
+  mesh_internal::PoissonValues poisson =
+      mesh_internal::EvaluatePoisson(s.points, s.normals, g.origin, voxel, g.n, probes);
+  const double scale = PoissonScale(spacing, poisson.probes);
+  g.values = std::move(poisson.grid);
+  ParallelFor(0, g.n[2], [&](int k) {
+    for (int j = 0; j < g.n[1]; ++j)
+      for (int i = 0; i < g.n[0]; ++i) {
+        float& v = g.values[g.Index(i, j, k)];
+        double d = v / scale;
+        if (d < 2 * voxel) d = std::max(d, bound(g.Point(i, j, k)));
+        v = static_cast<float>(d);
+      }
+  });
+  return g;
+}
+
+// The surface of the grid's values by marching cubes (trilinear between the grid points, values
+// clamped to two voxels: MarchingCubes then evaluates every grid point).
+TriangleMesh ExtractSurface(const mesh_internal::ValueGrid& g) {
+  const float clamp = static_cast<float>(2 * g.voxel);
+  auto at = [&](int i, int j, int k) {
+    i = std::clamp(i, 0, g.n[0] - 1);
+    j = std::clamp(j, 0, g.n[1] - 1);
+    k = std::clamp(k, 0, g.n[2] - 1);
+    return std::clamp(g.values[g.Index(i, j, k)], -clamp, clamp);
+  };
+  const ScalarField field = [&](const Eigen::Vector3d& p) -> double {
+    Eigen::Vector3d u = (p - g.origin) / g.voxel;
+    for (int a = 0; a < 3; ++a)
+      if (std::abs(u[a] - std::round(u[a])) < 1e-6) u[a] = std::round(u[a]);
+    const Eigen::Vector3d f = u.array().floor();
+    const int i = static_cast<int>(f.x()), j = static_cast<int>(f.y()), k = static_cast<int>(f.z());
+    const Eigen::Vector3d t = u - f;
+    double value = 0;
+    for (int c = 0; c < 8; ++c) {
+      const int dx = c & 1, dy = (c >> 1) & 1, dz = (c >> 2) & 1;
+      const double w =
+          (dx ? t.x() : 1 - t.x()) * (dy ? t.y() : 1 - t.y()) * (dz ? t.z() : 1 - t.z());
+      if (w != 0) value += w * at(i + dx, j + dy, k + dz);
+    }
+    return value;
+  };
+  // The last grid point is one voxel short of the box's end: MarchingCubes' grid is this one.
+  const Eigen::AlignedBox3d box(
+      g.origin,
+      g.origin + (Eigen::Vector3d(g.n[0], g.n[1], g.n[2]).array() - 1.001).matrix() * g.voxel);
+  return MarchingCubes(field, box, g.voxel);
+}
+
+bool SameTopology(const MeshStats& a, const MeshStats& b) {
+  return a.watertight == b.watertight && a.components == b.components && a.genus == b.genus;
 }
 
 }  // namespace
@@ -428,26 +490,43 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   bound.box.max().array() += 10 * spacing;
 
   auto t = Clock::now();
-  mesh_internal::PoissonParams params{
-      spacing, options.poisson_angle_deg, options.poisson_radius, options.poisson_distance, {}};
-  params.bound = bound;
-  TriangleMesh mesh = mesh_internal::PoissonReconstruct(samples.points, samples.normals, params);
+  const double voxel = options.grid_voxel_mm * mm;
+  mesh_internal::ValueGrid grid = SampleImplicit(samples, bound, voxel, spacing);
+  summary.grid_points = grid.size();
   summary.seconds_poisson = Seconds(t);
-  summary.raw_faces = mesh.faces.size();
-  spdlog::info("mesh: Poisson on {} samples ({} cap, {} carved by {} masks) -> {} faces, {:.1f} s",
-               summary.poisson_points, summary.cap_points, summary.carved_samples,
-               summary.carve_views, summary.raw_faces, summary.seconds_poisson);
-
   t = Clock::now();
-  const auto repair = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
-  summary.raw_components = repair.components;
-  summary.holes_filled = repair.holes_filled;
-  summary.holes_left = repair.holes_left;
-  // Filling one hole can leave a non-manifold vertex next to another: repair until closed.
-  for (int pass = 0; pass < 2 && !AnalyseMesh(mesh).watertight; ++pass) {
-    const auto again = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
-    summary.holes_filled += again.holes_filled;
-    summary.holes_left = again.holes_left;
+  const auto topology = mesh_internal::MakeBallTopology(&grid, static_cast<float>(0.5 * voxel),
+                                                        static_cast<float>(-0.5 * voxel));
+  summary.raw_components = topology.inside_components;
+  summary.dropped_voxels = topology.dropped_voxels;
+  summary.cavities_filled = topology.cavities;
+  summary.handles_cut = topology.handles_cut;
+  summary.cut_voxels = topology.cut_voxels;
+  summary.seconds_topology = Seconds(t);
+  if (topology.inside_components == 0)
+    throw Error("mesh: the implicit surface encloses nothing",
+                "no grid point is inside both the Poisson surface and the bounds (table, wrist "
+                "cut, hand masks)",
+                "check segment/masks, or set mesh.carve_min_views=0");
+  t = Clock::now();
+  TriangleMesh mesh = ExtractSurface(grid);
+  grid = {};
+  summary.raw_faces = mesh.faces.size();
+  spdlog::info(
+      "mesh: Poisson on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm "
+      "({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, "
+      "{:.1f} s) -> {} faces",
+      summary.poisson_points, summary.cap_points, summary.carved_samples, summary.carve_views,
+      summary.grid_points, options.grid_voxel_mm, summary.seconds_poisson, summary.raw_components,
+      summary.cavities_filled, summary.handles_cut, summary.cut_voxels, summary.seconds_topology,
+      summary.raw_faces);
+  MeshStats stats = AnalyseMesh(mesh);
+  if (!stats.watertight) {
+    // Marching cubes closes the surface by construction: a safety net only.
+    const auto repair = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
+    summary.holes_filled = repair.holes_filled;
+    summary.holes_left = repair.holes_left;
+    summary.warnings.push_back("marching cubes left an open surface: repaired");
   }
   if (options.smooth_iterations > 0)
     TaubinSmooth(&mesh, options.smooth_iterations, options.smooth_lambda, options.smooth_mu);
@@ -458,24 +537,16 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
       if (d < 0) v -= (d * c.normal).cast<float>();
     }
   const TriangleMesh undecimated = mesh;
-  const bool was_watertight = AnalyseMesh(undecimated).watertight;
-  Decimate(&mesh, options.target_faces);
-  MeshStats stats = AnalyseMesh(mesh);
-  if (!stats.watertight) {
-    // Decimation left defects: one more repair pass.
-    const auto again = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
-    summary.holes_filled += again.holes_filled;
-    summary.holes_left = again.holes_left;
-    stats = AnalyseMesh(mesh);
+  const MeshStats before = AnalyseMesh(undecimated);
+  if (static_cast<int>(mesh.faces.size()) > options.target_faces) {
+    mesh_internal::SimplifyMesh(&mesh, options.target_faces);
+    if (!SameTopology(AnalyseMesh(mesh), before)) {
+      mesh = undecimated;
+      summary.warnings.push_back("decimation changed the topology: kept it undecimated (" +
+                                 std::to_string(mesh.faces.size()) + " faces)");
+    }
   }
-  if (!stats.watertight && was_watertight) {
-    // A closed mesh above the face target beats an open one at it.
-    mesh = undecimated;
-    stats = AnalyseMesh(mesh);
-    summary.holes_left = 0;
-    summary.warnings.push_back("decimation opened the mesh: kept it undecimated (" +
-                               std::to_string(stats.faces) + " faces)");
-  }
+  stats = AnalyseMesh(mesh);
   if (stats.volume < 0) {
     FlipFaces(&mesh);
     stats.volume = -stats.volume;
@@ -508,6 +579,11 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"support_clips", s.support_clips},
           {"carve_views", s.carve_views},
           {"carved_samples", s.carved_samples},
+          {"grid_points", s.grid_points},
+          {"dropped_voxels", s.dropped_voxels},
+          {"cavities_filled", s.cavities_filled},
+          {"handles_cut", s.handles_cut},
+          {"cut_voxels", s.cut_voxels},
           {"raw_faces", s.raw_faces},
           {"raw_components", s.raw_components},
           {"holes_filled", s.holes_filled},
@@ -519,6 +595,7 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"watertight", s.final.watertight},
           {"volume_ml", s.volume_ml},
           {"seconds_poisson", s.seconds_poisson},
+          {"seconds_topology", s.seconds_topology},
           {"seconds_cleanup", s.seconds_cleanup},
           {"seconds", s.seconds_total},
           {"warnings", s.warnings}};

@@ -6,9 +6,8 @@ void MeshOptions::Describe(Fields& f) {
   f("method", method, "surface reconstruction: poisson or visibility (Delaunay graph cut)");
   f("sample_spacing_mm", sample_spacing_mm,
     "points are averaged in voxels of this size, also the Poisson spacing, mm");
-  f("poisson_angle_deg", poisson_angle_deg, "Poisson surface mesher: minimum facet angle, deg");
-  f("poisson_radius", poisson_radius, "Poisson surface mesher: max facet radius, x spacing");
-  f("poisson_distance", poisson_distance, "Poisson surface mesher: max surface error, x spacing");
+  f("grid_voxel_mm", grid_voxel_mm,
+    "grid spacing of the meshed implicit function (marching cubes, handle cuts), mm");
   f("max_hole_edges", max_hole_edges, "holes with at most this many edges are filled");
   f("smooth_iterations", smooth_iterations, "Taubin smoothing: lambda/mu pairs (0: none)");
   f("smooth_lambda", smooth_lambda, "Taubin smoothing: shrink step");
@@ -23,10 +22,8 @@ void MeshOptions::Describe(Fields& f) {
 void MeshOptions::Check() const {
   Require(sample_spacing_mm > 0.05 && sample_spacing_mm <= 1.9, "mesh.sample_spacing_mm",
           "in (0.05, 1.9] (at least 8 samples across a 15 mm finger)");
-  Require(poisson_angle_deg >= 5 && poisson_angle_deg <= 30, "mesh.poisson_angle_deg",
-          "in [5, 30]");
-  Require(poisson_radius > 0, "mesh.poisson_radius", "> 0");
-  Require(poisson_distance > 0, "mesh.poisson_distance", "> 0");
+  Require(grid_voxel_mm >= 0.1 && grid_voxel_mm <= sample_spacing_mm, "mesh.grid_voxel_mm",
+          "in [0.1, mesh.sample_spacing_mm]");
   Require(max_hole_edges >= 0, "mesh.max_hole_edges", ">= 0");
   Require(smooth_iterations >= 0 && smooth_iterations <= 100, "mesh.smooth_iterations",
           "in [0, 100]");

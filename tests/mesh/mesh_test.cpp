@@ -7,6 +7,7 @@
 #include <cmath>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+#include <random>
 
 #include "../segment/hand_scene.h"
 #include "handrig/geometry/mesh_distance.h"
@@ -143,7 +144,7 @@ Accuracy Compare(const TriangleMesh& rec, const TriangleMesh& gt) {
 MeshOptions TestOptions() {
   MeshOptions o;
   if (const char* sp = std::getenv("HANDRIG_MESH_SPACING")) o.sample_spacing_mm = std::atof(sp);
-  if (const char* r = std::getenv("HANDRIG_MESH_RADIUS")) o.poisson_radius = std::atof(r);
+  if (const char* v = std::getenv("HANDRIG_MESH_VOXEL")) o.grid_voxel_mm = std::atof(v);
   return o;
 }
 
@@ -192,6 +193,7 @@ void CheckHandMesh(const HandCase& c, const TriangleMesh& mesh, const MeshSummar
       s.seconds_poisson, s.seconds_total);
   EXPECT_EQ(s.final.components, 1);
   EXPECT_TRUE(s.final.watertight);
+  EXPECT_EQ(s.final.genus, 0);  // no fingers touch in these captures
   EXPECT_GT(s.final.volume, 0);
   EXPECT_LE(s.final.faces, 40000u * 1.02);
   EXPECT_LE(a.mean_mm, max_mean_mm);
@@ -253,6 +255,51 @@ TEST(ReconstructHandMesh, PoissonFromAllRoundPointsMeetsTheIssueTargets) {
   CheckHandMesh(c, mesh, s, 0.4, 1.2, 0.90);
 }
 
+// Oriented points on the surface of a ball (radius 20 mm) with a thin loop (a 1.2 mm tube on a
+// 12 mm ring) half outside it: Poisson's surface has a handle, the mesh must not.
+TEST(ReconstructHandMesh, AThinLoopIsCutToGenusZero) {
+  const double ball = 0.020, ring = 0.012, tube = 0.0012;
+  const Eigen::Vector3d ring_centre(0, 0, ball);  // on the ball's top: half the ring outside
+  PointCloud cloud;
+  std::mt19937 rng(3);
+  std::normal_distribution<double> gauss;
+  auto ring_distance = [&](const Eigen::Vector3d& p) {  // torus in the x-z plane
+    const Eigen::Vector3d q = p - ring_centre;
+    return std::hypot(std::hypot(q.x(), q.z()) - ring, q.y()) - tube;
+  };
+  auto add = [&](const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+    cloud.positions.push_back(p.cast<float>());
+    cloud.normals.push_back(n.normalized().cast<float>());
+  };
+  while (cloud.positions.size() < 60000) {
+    const Eigen::Vector3d d = Eigen::Vector3d(gauss(rng), gauss(rng), gauss(rng)).normalized();
+    if (ring_distance(ball * d) > 0) add(ball * d, d);
+    // A point on the torus: angle around the ring u, around the tube v.
+    const double u = 2 * M_PI * (rng() % 100000) / 1e5, v = 2 * M_PI * (rng() % 100000) / 1e5;
+    const Eigen::Vector3d axis(std::cos(u), 0, std::sin(u));
+    const Eigen::Vector3d normal = std::cos(v) * axis + std::sin(v) * Eigen::Vector3d::UnitY();
+    const Eigen::Vector3d p = ring_centre + ring * axis + tube * normal;
+    if (p.norm() > ball) add(p, normal);
+  }
+  const std::vector<std::vector<uint32_t>> vis;
+  const std::vector<Eigen::Vector3d> centres;
+  MeshOptions o = TestOptions();
+  o.sample_spacing_mm = 0.4;
+  o.grid_voxel_mm = 0.25;
+  MeshSummary s;
+  const TriangleMesh mesh = ReconstructHandMesh({cloud, vis, centres, std::nullopt, 1}, o, &s);
+  std::printf("%zu faces, genus %d, %d handle(s) cut (%zu voxels)\n", s.final.faces, s.final.genus,
+              s.handles_cut, s.cut_voxels);
+  EXPECT_TRUE(s.final.watertight);
+  EXPECT_EQ(s.final.components, 1);
+  EXPECT_EQ(s.final.genus, 0);
+  EXPECT_EQ(s.handles_cut, 1);    // the loop was there, and was cut once
+  EXPECT_LT(s.cut_voxels, 200u);  // through the tube (~ pi (1.2 / 0.25)^2 = 72 voxels)
+  // The rest of the loop is still there: a point on the ring's top is inside the mesh.
+  const RayCaster caster(mesh.vertices, mesh.faces);
+  EXPECT_TRUE(Inside(caster, ring_centre + Eigen::Vector3d(0, 0, ring)));
+}
+
 // The GT hand masks of samples/hand24, one per camera of the scene.
 std::vector<MeshView> GtMaskViews(const test::HandScene& scene) {
   std::vector<MeshView> views;
@@ -264,6 +311,18 @@ std::vector<MeshView> GtMaskViews(const test::HandScene& scene) {
     views.push_back({cam.camera, cam.cam_from_world, mask});
   }
   return views;
+}
+
+TEST(ReconstructHandMesh, TwoRunsGiveTheSameMesh) {
+  const HandCase c = MakeCase({});
+  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  input.views = GtMaskViews(c.scene);
+  const TriangleMesh a = ReconstructHandMesh(input, TestOptions(), nullptr);
+  const TriangleMesh b = ReconstructHandMesh(input, TestOptions(), nullptr);
+  ASSERT_EQ(a.faces.size(), b.faces.size());
+  ASSERT_EQ(a.vertices.size(), b.vertices.size());
+  EXPECT_TRUE(a.faces == b.faces);
+  EXPECT_TRUE(a.vertices == b.vertices);
 }
 
 TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {

@@ -28,24 +28,33 @@
 //  4. with a wrist cut: a disc of points just proximal to the cut plane (the convex hull of the
 //     points next to it) with normals pointing out of the hand, so that Poisson closes the wrist
 //     there;
-//  5. CGAL Poisson reconstruction (implicit function on a refined Delaunay triangulation), meshed
-//     by CGAL's surface mesher (poisson_angle_deg / poisson_radius / poisson_distance) as the
-//     zero set of max(Poisson, bound): the bound is > 0 below the support planes (the table),
-//     proximal to the wrist cut, and outside the mask hull where no sample lies within 2 sample
-//     spacings (where points were seen, they decide; the masks carve the unseen palm's bulge and
-//     webs between fingers). The result is closed by construction, flat on the cut planes;
-//  6. cleanup: the largest component only, non-manifold vertices split, holes of at most
-//     max_hole_edges edges filled;
-//  7. Taubin smoothing (smooth_iterations λ/μ pairs), vertices pushed back onto the cut planes,
-//     meshoptimizer decimation to target_faces (skipped, with a warning, when it would open a
-//     closed mesh);
-//  8. oriented outward (positive volume), vertex normals.
+//  5. CGAL Poisson reconstruction (implicit function on a refined Delaunay triangulation),
+//     divided by its median gradient along the sample normals (about a signed distance near the
+//     surface), sampled with the bound on a grid of grid_voxel_mm as max(Poisson, bound): the
+//     bound is > 0 below the support planes (the table), proximal to the wrist cut, and outside
+//     the mask hull where no sample lies within 2 sample spacings (where points were seen, they
+//     decide; the masks carve the unseen palm's bulge and webs between fingers);
+//  6. topology on the grid (mesh/grid_topology.h): the largest inside component only, cavities
+//     filled, then the inside grown from its deepest voxel by simple voxels only, deepest first:
+//     what the growth cannot add without closing a loop is set outside, so every handle is cut
+//     a voxel thick through its weakest (closest to the surface) cross-section. The solid is a
+//     topological ball;
+//  7. marching cubes (geometry/marching_cubes.h, the same 6/18 connectivity as step 6): one
+//     closed 2-manifold of genus 0, flat on the cut planes, deterministic (no random seeds);
+//  8. Taubin smoothing (smooth_iterations λ/μ pairs), vertices pushed back onto the cut planes,
+//     CGAL edge-collapse decimation to target_faces (the link condition keeps the topology; the
+//     undecimated mesh is kept, with a warning, if it changed anyway);
+//  9. oriented outward (positive volume), vertex normals.
 // Known limits (measured on samples/hand24, see tests/mesh): where no camera saw the hand (the
 // palm facing the table) and the masks cannot bound it (between the palm and the table) the
 // surface is Poisson's guess, flat on the table: ~1 mm mean / 5.4 mm p95 error with exact points.
-// On the demo's real MVS cloud (default.yaml) the genus is not stable: 2 to 21 handles from run to
-// run with the same settings (CGAL's surface mesher starts from random points), with or without
-// carving; GT is genus 0. Handle removal is not implemented yet.
+// On real MVS clouds the surface mesher's 10-33 handles were almost all in unseen space (no hand
+// point within 3 mm): Poisson's guess under and between the fingers near the table, where fewer
+// than carve_min_views masks see the gap; step 6 cuts them, it does not remove that excess
+// volume (the accuracy there is still Poisson's guess). Handles are always cut, never filled: a
+// pinhole through a thin sheet becomes a slit to the sheet's edge rather than a filled hole.
+// Where fingers really touch (a loop in GT too) the loop is cut all the same, at its weakest
+// cross-section, which need not be the contact.
 // method visibility (Delaunay + s-t graph cut with lines of sight) is not implemented yet: it
 // throws Error saying so.
 //
@@ -75,9 +84,7 @@ struct EnumNames<MeshMethod> {
 struct MeshOptions {
   MeshMethod method = MeshMethod::kPoisson;  // surface reconstruction method
   double sample_spacing_mm = 1.0;  // voxel size for averaging the points; the Poisson spacing
-  double poisson_angle_deg = 20;   // surface mesher: minimum facet angle, degrees
-  double poisson_radius = 1.5;     // surface mesher: max Delaunay ball radius, x spacing
-  double poisson_distance = 0.25;  // surface mesher: max distance to the surface, x spacing
+  double grid_voxel_mm = 0.5;      // grid of the implicit function: marching cubes, handle cuts
   int max_hole_edges = 300;        // holes with at most this many edges are filled
   int smooth_iterations = 3;       // Taubin λ/μ pairs
   double smooth_lambda = 0.5;      // Taubin shrink step
@@ -141,13 +148,20 @@ struct MeshSummary {
   int support_clips = 0;      // support planes bounding the surface
   int carve_views = 0;        // views whose mask bounds the surface (non-empty masks)
   size_t carved_samples = 0;  // samples outside the mask hull, dropped
-  size_t raw_faces = 0;       // Poisson output
-  int raw_components = 0;
+  size_t grid_points = 0;     // points of the sampled implicit function
+  int raw_components = 0;     // 6-components of the grid's inside set (1 kept)
+  size_t dropped_voxels = 0;  // inside voxels of the others
+  int cavities_filled = 0;    // enclosed outside components (bubbles)
+  int handles_cut = 0;        // groups of inside voxels the genus-0 growth left out
+  size_t cut_voxels = 0;
+  size_t raw_faces = 0;  // marching cubes output
   int holes_filled = 0;
   int holes_left = 0;
   MeshStats final;
-  double volume_ml = 0;  // final volume in millilitres (cm^3)
-  double seconds_poisson = 0, seconds_cleanup = 0, seconds_total = 0;
+  double volume_ml = 0;         // final volume in millilitres (cm^3)
+  double seconds_poisson = 0;   // Poisson and the grid of max(Poisson, bound)
+  double seconds_topology = 0;  // components, cavities, handle cuts
+  double seconds_cleanup = 0, seconds_total = 0;
   std::vector<std::string> warnings;
 };
 nlohmann::json ToJson(const MeshSummary& summary);
