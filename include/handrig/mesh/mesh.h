@@ -84,7 +84,7 @@ struct EnumNames<MeshMethod> {
 struct MeshOptions {
   MeshMethod method = MeshMethod::kPoisson;  // surface reconstruction method
   double sample_spacing_mm = 1.0;  // voxel size for averaging the points; the Poisson spacing
-  double grid_voxel_mm = 0.5;      // grid of the implicit function: marching cubes, handle cuts
+  double grid_voxel_mm = 0.7;      // grid of the implicit function: marching cubes, handle cuts
   int max_hole_edges = 300;        // holes with at most this many edges are filled
   int smooth_iterations = 3;       // Taubin λ/μ pairs
   double smooth_lambda = 0.5;      // Taubin shrink step
