@@ -18,7 +18,7 @@ namespace {
 
 DetectedJoints DetectedJointsFromJson(const nlohmann::json& json) {
   DetectedJoints joints;
-  joints.side = json.at("handedness") == "left" ? HandSide::kLeft : HandSide::kRight;
+  joints.side = json.at("handedness") == "left" ? Handedness::kLeft : Handedness::kRight;
   for (const auto& j : json.at("joints")) {
     const int i = j.at("index").get<int>();
     const auto& p = j.at("position");

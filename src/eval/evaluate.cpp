@@ -35,6 +35,7 @@ struct GroundTruth {
   SparseModel model;
   TriangleMesh hand_mesh;
   std::optional<HandJoints> joints;
+  std::optional<Handedness> side;
 };
 
 Json Missing(const std::string& reason) { return {{"missing", reason}}; }
@@ -53,7 +54,11 @@ GroundTruth LoadGroundTruth(const fs::path& dir) {
   gt.dir = dir;
   gt.model = ReadSparseModel(dir);
   gt.hand_mesh = ReadPlyMesh(dir / "hand_mesh.ply");
-  if (fs::exists(dir / "joints.json")) gt.joints = ParseHandJoints(ReadJson(dir / "joints.json"));
+  if (fs::exists(dir / "joints.json")) {
+    const Json joints = ReadJson(dir / "joints.json");
+    gt.joints = ParseHandJoints(joints);
+    gt.side = ParseHandedness(joints);
+  }
   return gt;
 }
 
@@ -165,8 +170,8 @@ std::optional<std::pair<Eigen::Vector3d, double>> WristCutInGtFrame(const fs::pa
   const double length = normal.norm();
   if (!(length > 0)) return std::nullopt;
   const Eigen::Vector3d gt_normal = gt_from_rec.rotation * normal / length;
-  return std::make_pair(gt_normal,
-                        gt_normal.dot(gt_from_rec.translation) + gt_from_rec.scale * offset / length);
+  return std::make_pair(
+      gt_normal, gt_normal.dot(gt_from_rec.translation) + gt_from_rec.scale * offset / length);
 }
 
 Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const GroundTruth& gt,
@@ -182,7 +187,8 @@ Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const Gr
     constexpr double kMargin = 0.5e-3;  // the cap's faces lie on the plane
     mesh = FacesAbovePlane(mesh, cut->first, cut->second, kMargin);
     gt_hand = FacesAbovePlane(gt_hand, cut->first, cut->second, kMargin);
-    wrist_cut = "applied to both meshes (0.5 mm margin: the cap and the GT's forearm stub left out)";
+    wrist_cut =
+        "applied to both meshes (0.5 mm margin: the cap and the GT's forearm stub left out)";
     if (mesh.faces.empty() || gt_hand.faces.empty())
       return {{"missing", "no surface is left beyond the wrist cut"}, {"topology", topology}};
   }
@@ -204,8 +210,11 @@ Json EvaluateMasksBeyondCut(const fs::path& workspace, const GroundTruth& gt,
 Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_from_rec) {
   if (!gt.joints) return Missing("the ground truth has no joints.json");
   HandJoints joints;
+  std::optional<Handedness> side;
   try {
-    joints = ParseHandJoints(ReadJson(file));
+    const Json json = ReadJson(file);
+    joints = ParseHandJoints(json);
+    side = ParseHandedness(json);
   } catch (const Error& e) {
     return Missing(file.filename().string() + " has no joints list: " + e.what());
   }
@@ -213,6 +222,8 @@ Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_
     if (joint) joint = gt_from_rec.Apply(*joint);
   }
   Json json = ToJson(CompareJoints(joints, *gt.joints));
+  if (side) json["handedness"] = EnumToString(*side);
+  if (side && gt.side) json["handedness_correct"] = *side == *gt.side;
   json["source"] = file.lexically_relative(file.parent_path().parent_path()).generic_string();
   return json;
 }
@@ -342,7 +353,8 @@ Json Section(const char* name, const std::string& not_done, F evaluate) {
 
 }  // namespace
 
-Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir, const fs::path& mesh_file) {
+Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir,
+                       const fs::path& mesh_file) {
   const Json stages = LoadStages(workspace);
   const GroundTruth gt = LoadGroundTruth(gt_dir);
   Json report = {{"version", 1},

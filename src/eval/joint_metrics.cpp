@@ -33,8 +33,8 @@ HandJoints ParseHandJoints(const nlohmann::json& json) {
       const int index =
           rig ? list[i]["mediapipe_index"].get<int>() : list[i].value("index", static_cast<int>(i));
       if (rig && index == -1) continue;
-      if (index < 0 || index >= kNumEvalJoints) {
-        throw Error("a joint index is outside 0.." + std::to_string(kNumEvalJoints - 1),
+      if (index < 0 || index >= kNumHandJoints) {
+        throw Error("a joint index is outside 0.." + std::to_string(kNumHandJoints - 1),
                     "found index " + std::to_string(index));
       }
       joints[index] = ParsePosition(list[i].at("position"));
@@ -45,17 +45,26 @@ HandJoints ParseHandJoints(const nlohmann::json& json) {
   return joints;
 }
 
+std::optional<Handedness> ParseHandedness(const nlohmann::json& json) {
+  for (const char* key : {"hand", "handedness", "side"}) {
+    if (!json.contains(key) || !json[key].is_string()) continue;
+    Handedness side;
+    if (EnumFromString(json[key].get<std::string>(), &side)) return side;
+  }
+  return std::nullopt;
+}
+
 namespace {
 
 double BoneLength(const HandJoints& joints, int joint) {
-  return (*joints[joint] - *joints[EvalJointParent(joint)]).norm();
+  return (*joints[joint] - *joints[ParentJoint(joint)]).norm();
 }
 
 // Mean |length_rec - length_gt| over the bones with both ends in both sets.
 void AddBoneErrors(const HandJoints& rec, const HandJoints& gt, JointMetrics* metrics) {
   double sum = 0;
-  for (int j = 1; j < kNumEvalJoints; ++j) {
-    const int parent = EvalJointParent(j);
+  for (int j = 1; j < kNumHandJoints; ++j) {
+    const int parent = ParentJoint(j);
     if (!rec[j] || !rec[parent] || !gt[j] || !gt[parent]) continue;
     sum += std::abs(BoneLength(rec, j) - BoneLength(gt, j));
     ++metrics->num_bones;
@@ -70,7 +79,7 @@ JointMetrics CompareJoints(const HandJoints& rec, const HandJoints& gt) {
   double sum = 0;
   int within[3] = {0, 0, 0};
   const double thresholds[3] = {0.005, 0.010, 0.020};
-  for (int j = 0; j < kNumEvalJoints; ++j) {
+  for (int j = 0; j < kNumHandJoints; ++j) {
     if (!gt[j]) continue;
     ++metrics.num_gt;
     if (!rec[j]) continue;

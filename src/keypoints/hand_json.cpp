@@ -64,6 +64,12 @@ HandDetection HandFromJson(const json& j) {
   return h;
 }
 
+json JointNames() {
+  json names = json::array();
+  for (int j = 0; j < kNumHandJoints; ++j) names.push_back(HandJointName(j));
+  return names;
+}
+
 }  // namespace
 
 json ToJson(const std::vector<ImageHands>& images) {
@@ -71,7 +77,7 @@ json ToJson(const std::vector<ImageHands>& images) {
       {"format", "handrig.keypoints2d"},
       {"version", 1},
       {"pixel_convention", "image pixels, x right, y down, top-left pixel centre at (0.5, 0.5)"},
-      {"joint_names", HandJointNames()}};
+      {"joint_names", JointNames()}};
   json list = json::array();
   for (const ImageHands& image : images) {
     json hands = json::array();
@@ -119,7 +125,7 @@ cv::Mat DrawOverlay(const cv::Mat& bgr_image, const std::vector<HandDetection>& 
     for (int k = 0; k < 4; ++k)
       cv::line(out, pt(corners[k]), pt(corners[(k + 1) % 4]), {255, 255, 255}, thick, cv::LINE_AA);
     for (int i = 1; i < kNumHandJoints; ++i) {
-      const int parent = HandJointParents()[i];
+      const int parent = ParentJoint(i);
       cv::line(out, pt(h.points[parent]), pt(h.points[i]), finger[(i - 1) / 4], thick, cv::LINE_AA);
     }
     for (int i = 0; i < kNumHandJoints; ++i) {

@@ -15,21 +15,6 @@
 
 namespace handrig {
 
-const std::array<const char*, kNumHandJoints>& HandJointNames() {
-  static const std::array<const char*, kNumHandJoints> names = {
-      "WRIST",      "THUMB_CMC", "THUMB_MCP", "THUMB_IP",   "THUMB_TIP",  "INDEX_MCP",
-      "INDEX_PIP",  "INDEX_DIP", "INDEX_TIP", "MIDDLE_MCP", "MIDDLE_PIP", "MIDDLE_DIP",
-      "MIDDLE_TIP", "RING_MCP",  "RING_PIP",  "RING_DIP",   "RING_TIP",   "PINKY_MCP",
-      "PINKY_PIP",  "PINKY_DIP", "PINKY_TIP"};
-  return names;
-}
-
-const std::array<int, kNumHandJoints>& HandJointParents() {
-  static const std::array<int, kNumHandJoints> parents = {-1, 0,  1, 2,  3,  0,  5, 6,  7,  0, 9,
-                                                          10, 11, 0, 13, 14, 15, 0, 17, 18, 19};
-  return parents;
-}
-
 void Joints3dOptions::Describe(Fields& f) {
   f("min_point_confidence", min_point_confidence, "2D points below this confidence are not used");
   f("min_presence", min_presence, "hands below this presence score are not used");
@@ -71,7 +56,7 @@ void Joints3dOptions::Check() const {
 double MiddleFingerChainLength(const std::array<Joint3d, kNumHandJoints>& joints) {
   double length = 0;
   for (int j : {9, 10, 11, 12}) {
-    const int parent = HandJointParents()[j];
+    const int parent = ParentJoint(j);
     if (joints[j].source == JointSource::kMissing || joints[parent].source == JointSource::kMissing)
       return 0;
     length += (joints[j].position - joints[parent].position).norm();
@@ -504,12 +489,12 @@ class Reconstruction {
       const Joint3d& joint = result_.joints[j];
       triangulated += joint.source == JointSource::kTriangulated;
       if (joint.source == JointSource::kMissing)
-        result_.warnings.push_back(std::string(HandJointNames()[j]) + " was not found");
+        result_.warnings.push_back(std::string(HandJointName(j)) + " was not found");
       else if (joint.source == JointSource::kDepth)
-        result_.warnings.push_back(std::string(HandJointNames()[j]) +
+        result_.warnings.push_back(std::string(HandJointName(j)) +
                                    " seen in one view only: placed from its depth map");
       else if (joint.skin_offset < -0.0)
-        spdlog::debug("keypoints3d: {} lies in front of the skin by {:.4f}", HandJointNames()[j],
+        spdlog::debug("keypoints3d: {} lies in front of the skin by {:.4f}", HandJointName(j),
                       -joint.skin_offset);
     }
     if (triangulated == 0)
@@ -551,8 +536,8 @@ nlohmann::json ToJson(const Joints3dResult& result) {
     const Joint3d& joint = result.joints[j];
     joints.push_back(
         {{"index", j},
-         {"name", HandJointNames()[j]},
-         {"parent", HandJointParents()[j]},
+         {"name", HandJointName(j)},
+         {"parent", ParentJoint(j)},
          {"position", {joint.position.x(), joint.position.y(), joint.position.z()}},
          {"source", EnumToString(joint.source)},
          {"views", joint.views},

@@ -92,7 +92,7 @@ int RigJointChild(int joint) {
 }
 
 int RigJointFromDetected(int detected) {
-  HR_CHECK(detected >= 0 && detected < kNumDetectedJoints, "detected joint out of range");
+  HR_CHECK(detected >= 0 && detected < kNumHandJoints, "detected joint out of range");
   if (detected == 0) return kRigWrist;
   const int digit = (detected - 1) / 4, k = (detected - 1) % 4;
   return digit == 0 ? RigDigitJoint(0, k) : RigDigitJoint(digit, k + 1);

@@ -22,7 +22,7 @@ constexpr double kNominalHandMm = 185.0;  // the hand the "hand mm" options refe
 // Detected bone (parent -> joint) / hand length for the MediaPipe joints 1..20 (Buchholz 1992;
 // wrist -> thumb CMC .167 and wrist -> finger MCP = carpus .072 + metacarpal, as the synthetic
 // hand of synth/hand_anatomy.h).
-const double kDetectedBoneRatio[kNumDetectedJoints] = {
+const double kDetectedBoneRatio[kNumHandJoints] = {
     0,    .167, .251, .196, .158,  // thumb
     .446, .265, .143, .097,        // index
     .445, .277, .170, .108,        // middle
@@ -198,8 +198,8 @@ std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, 
 // one and the anatomical share of the chain (Buchholz 1992 segment ratios), then the joint is put
 // back on the chain's polyline at that arclength.
 void PlaceAlongDigits(const SkeletonOptions& options, double mm,
-                      const std::array<RigJointSource, kNumDetectedJoints>& source,
-                      std::array<Eigen::Vector3d, kNumDetectedJoints>* joints) {
+                      const std::array<RigJointSource, kNumHandJoints>& source,
+                      std::array<Eigen::Vector3d, kNumHandJoints>* joints) {
   if (options.along_proportion_sd_hand_mm <= 0) return;
   const double var_detected = std::pow(options.along_detection_sd_hand_mm * mm, 2);
   const double var_proportion = std::pow(options.along_proportion_sd_hand_mm * mm, 2);
@@ -236,10 +236,10 @@ void PlaceAlongDigits(const SkeletonOptions& options, double mm,
 }
 
 // Estimated hand length from every detected bone: median of length / expected ratio.
-double EstimateHandLength(const std::array<Eigen::Vector3d, kNumDetectedJoints>& p,
-                          const std::array<bool, kNumDetectedJoints>& known) {
+double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& p,
+                          const std::array<bool, kNumHandJoints>& known) {
   std::vector<double> estimates;
-  for (int j = 1; j < kNumDetectedJoints; ++j)
+  for (int j = 1; j < kNumHandJoints; ++j)
     if (known[j] && known[DetectedParent(j)])
       estimates.push_back((p[j] - p[DetectedParent(j)]).norm() / kDetectedBoneRatio[j]);
   if (estimates.empty())
@@ -252,8 +252,8 @@ double EstimateHandLength(const std::array<Eigen::Vector3d, kNumDetectedJoints>&
 // Places undetected joints by proportions (documented fallback): a finger's base from its
 // neighbours, inner joints on the line between detected ones, missing end joints continuing the
 // last bone's direction. Tips are fitted to the fingertip surface later.
-void PlaceMissingJoints(std::array<Eigen::Vector3d, kNumDetectedJoints>* pos,
-                        std::array<bool, kNumDetectedJoints>* known, double hand_length,
+void PlaceMissingJoints(std::array<Eigen::Vector3d, kNumHandJoints>* pos,
+                        std::array<bool, kNumHandJoints>* known, double hand_length,
                         std::vector<std::string>* warnings) {
   auto& p = *pos;
   auto& k = *known;
@@ -318,12 +318,12 @@ HandAxes ComputeHandAxes(const Skeleton& s) {
   a.y = (s.position[RigJointChild(kRigWrist)] - wrist).normalized();
   if (!a.y.allFinite()) a.y = (middle - wrist).normalized();
   Eigen::Vector3d palmar = (index - wrist).cross(pinky - wrist);
-  Eigen::Vector3d dorsal = s.side == HandSide::kRight ? -palmar : palmar;
+  Eigen::Vector3d dorsal = s.side == Handedness::kRight ? -palmar : palmar;
   dorsal -= dorsal.dot(a.y) * a.y;
   HR_CHECK(dorsal.norm() > 0, "degenerate palm");
   a.z = dorsal.normalized();
   a.x = a.y.cross(a.z);
-  a.ulnar = s.side == HandSide::kRight ? a.x : -a.x;
+  a.ulnar = s.side == Handedness::kRight ? a.x : -a.x;
   return a;
 }
 
@@ -427,8 +427,8 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   if (mesh.faces.empty())
     throw InputError("skeleton: the hand mesh has no faces", "mesh/hand.ply is empty",
                      "re-run the mesh stage");
-  std::array<bool, kNumDetectedJoints> known{};
-  for (int j = 0; j < kNumDetectedJoints; ++j)
+  std::array<bool, kNumHandJoints> known{};
+  for (int j = 0; j < kNumHandJoints; ++j)
     known[j] = joints.confidence[j] >= options.min_confidence && joints.confidence[j] > 0 &&
                joints.positions[j].allFinite();
   if (!known[0])
@@ -439,8 +439,8 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   Skeleton s;
   s.side = joints.side;
   std::vector<std::string>& warnings = s.warnings;
-  std::array<Eigen::Vector3d, kNumDetectedJoints> p = joints.positions;
-  const std::array<bool, kNumDetectedJoints> detected = known;
+  std::array<Eigen::Vector3d, kNumHandJoints> p = joints.positions;
+  const std::array<bool, kNumHandJoints> detected = known;
   double hand_length = EstimateHandLength(p, known);
   PlaceMissingJoints(&p, &known, hand_length, &warnings);
 
@@ -453,11 +453,11 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   params.tolerance = 0.01 * mm;
   const double max_shift = options.max_centring_shift_hand_mm * mm;
 
-  std::array<RigJointSource, kNumDetectedJoints> source;
-  for (int j = 0; j < kNumDetectedJoints; ++j)
+  std::array<RigJointSource, kNumHandJoints> source;
+  for (int j = 0; j < kNumHandJoints; ++j)
     source[j] = detected[j] ? RigJointSource::kDetected : RigJointSource::kAnatomical;
   // The cross-section at a joint is perpendicular to the mean of its two bones' directions.
-  auto axis_at = [&](const std::array<Eigen::Vector3d, kNumDetectedJoints>& q, int j) {
+  auto axis_at = [&](const std::array<Eigen::Vector3d, kNumHandJoints>& q, int j) {
     if (j == 0) return Eigen::Vector3d((q[Detected(2, 0)] - q[0]).normalized());
     const Eigen::Vector3d in = (q[j] - q[DetectedParent(j)]).normalized();
     const Eigen::Vector3d out = (q[j + 1] - q[j]).normalized();
@@ -465,11 +465,11 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   };
   // The back of the hand, from the palm's plane (wrist, index and pinky MCP).
   Eigen::Vector3d dorsal = (p[Detected(1, 0)] - p[0]).cross(p[Detected(4, 0)] - p[0]).normalized();
-  if (joints.side == HandSide::kRight) dorsal = -dorsal;
-  std::array<Eigen::Vector3d, kNumDetectedJoints> centred = p;
+  if (joints.side == Handedness::kRight) dorsal = -dorsal;
+  std::array<Eigen::Vector3d, kNumHandJoints> centred = p;
   for (int pass = 0; pass < 2; ++pass) {
-    const std::array<Eigen::Vector3d, kNumDetectedJoints> current = centred;
-    for (int j = 0; j < kNumDetectedJoints; ++j) {
+    const std::array<Eigen::Vector3d, kNumHandJoints> current = centred;
+    for (int j = 0; j < kNumHandJoints; ++j) {
       if (DetectedIsTip(j)) continue;
       const bool in_palm = j > 0 && DetectedParent(j) == 0;  // finger MCPs, thumb CMC
       const bool below_dorsal = options.finger_centring == FingerCentring::kBelowDorsalSurface;
@@ -491,7 +491,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
       }
     }
   }
-  for (int j = 0; j < kNumDetectedJoints; ++j)
+  for (int j = 0; j < kNumHandJoints; ++j)
     if (!DetectedIsTip(j) && (centred[j] - p[j]).norm() > 0 &&
         source[j] == RigJointSource::kDetected)
       centred[j] = p[j];
@@ -516,7 +516,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
           kDigitNames[digit]));
     }
   }
-  for (int j = 0; j < kNumDetectedJoints; ++j)
+  for (int j = 0; j < kNumHandJoints; ++j)
     if (detected[j] && source[j] == RigJointSource::kDetected && !DetectedIsTip(j))
       warnings.push_back(fmt::format(
           "joint {} could not be centred inside the mesh{}; kept where "
@@ -526,7 +526,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   PlaceAlongDigits(options, mm, source, &centred);
 
   // The 25 rig joints.
-  for (int j = 0; j < kNumDetectedJoints; ++j) {
+  for (int j = 0; j < kNumHandJoints; ++j) {
     const int r = RigJointFromDetected(j);
     s.position[r] = centred[j];
     s.confidence[r] = detected[j] ? joints.confidence[j] : 0.0;
@@ -579,7 +579,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
     spdlog::debug("skeleton: {:34s} {:10s} ({:.4f}, {:.4f}, {:.4f})", RigJointName(j),
                   EnumToString(s.source[j]), q.x(), q.y(), q.z());
   }
-  for (int j = 0; j < kNumDetectedJoints; ++j)
+  for (int j = 0; j < kNumHandJoints; ++j)
     spdlog::debug("skeleton: {} moved {:.2f} hand-mm", RigJointName(RigJointFromDetected(j)),
                   (centred[j] - joints.positions[j]).norm() / mm);
   for (const std::string& w : warnings) spdlog::warn("skeleton: {}", w);
@@ -587,7 +587,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   if (summary) {
     *summary = {};
     std::vector<double> shifts;
-    for (int j = 0; j < kNumDetectedJoints; ++j)
+    for (int j = 0; j < kNumHandJoints; ++j)
       if (detected[j]) shifts.push_back((centred[j] - joints.positions[j]).norm());
     for (double d : shifts) summary->mean_shift += d / shifts.size();
     summary->max_shift = *std::max_element(shifts.begin(), shifts.end());

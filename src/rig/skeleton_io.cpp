@@ -23,7 +23,7 @@ Eigen::Vector3d VectorFromJson(const nlohmann::json& j) {
 nlohmann::json SkeletonToJson(const Skeleton& s) {
   std::array<int, kNumRigJoints> mediapipe_index;
   mediapipe_index.fill(-1);
-  for (int d = 0; d < kNumDetectedJoints; ++d) mediapipe_index[RigJointFromDetected(d)] = d;
+  for (int d = 0; d < kNumHandJoints; ++d) mediapipe_index[RigJointFromDetected(d)] = d;
   nlohmann::json joints = nlohmann::json::array();
   for (int j = 0; j < kNumRigJoints; ++j) {
     nlohmann::json rotation = nlohmann::json::array();
@@ -122,7 +122,7 @@ std::array<Eigen::Quaterniond, kNumRigJoints> PoseRotations(const Skeleton& s, R
     return Eigen::Quaterniond(Eigen::AngleAxisd(-deg * kDegree, Eigen::Vector3d::UnitX()));
   };
   // +angle about z turns +y toward -x: toward the thumb for a right hand (x points ulnar).
-  const double radial = s.side == HandSide::kRight ? 1.0 : -1.0;
+  const double radial = s.side == Handedness::kRight ? 1.0 : -1.0;
   auto abduct = [&](double radial_deg) {
     return Eigen::Quaterniond(
         Eigen::AngleAxisd(radial * radial_deg * kDegree, Eigen::Vector3d::UnitZ()));

@@ -29,8 +29,8 @@ bool IsDistalBone(int child) {
 
 std::vector<Bone> UsableBones(const HandJoints3d& joints, double min_confidence) {
   std::vector<Bone> bones;
-  for (int j = 1; j < kNumHandJoints3d; ++j) {
-    const int p = kHandJointParents[j];
+  for (int j = 1; j < kNumHandJoints; ++j) {
+    const int p = ParentJoint(j);
     if (joints.confidence[j] < min_confidence || joints.confidence[p] < min_confidence) continue;
     bones.push_back({joints.position[p], joints.position[j], j});
   }

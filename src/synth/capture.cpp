@@ -54,9 +54,8 @@ std::vector<int> ViewsPerRing(int views, const std::vector<double>& elevations) 
 std::vector<bool> PickViews(int n, double fraction, uint32_t seed, uint32_t salt) {
   std::vector<int> order(n);
   for (int i = 0; i < n; ++i) order[i] = i;
-  std::sort(order.begin(), order.end(), [&](int a, int b) {
-    return HashInts(seed, a, salt) < HashInts(seed, b, salt);
-  });
+  std::sort(order.begin(), order.end(),
+            [&](int a, int b) { return HashInts(seed, a, salt) < HashInts(seed, b, salt); });
   std::vector<bool> rotated(n, false);
   const int count = static_cast<int>(std::lround(fraction * n));
   for (int i = 0; i < count; ++i) rotated[order[i]] = true;
@@ -127,7 +126,8 @@ Rigid3d PanAwayFromHand(const Camera& camera, const Rigid3d& cam_from_world,
                         double side) {
   const double half_fov = std::atan(0.5 * camera.width / FocalLengthX(camera));
   const double radius = std::min(0.14 * options.hand_scale, 0.9 * distance);
-  const double angle = (half_fov + std::asin(radius / distance) + 5 * kDegree) * (side < 0.5 ? -1 : 1);
+  const double angle =
+      (half_fov + std::asin(radius / distance) + 5 * kDegree) * (side < 0.5 ? -1 : 1);
   Rigid3d panned;
   panned.rotation = Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()) * cam_from_world.rotation;
   panned.translation = -(panned.rotation * eye);
@@ -170,7 +170,8 @@ SynthRig PlaceCameras(const SynthOptions& options, const Eigen::Vector3d& target
           Eigen::AngleAxisd(u(8, -6, 6) * kDegree, Eigen::Vector3d::UnitZ()));
       pose.rotation = roll * pose.rotation;
       pose.translation = roll * pose.translation;
-      if (no_hand[index]) pose = PanAwayFromHand(rig.camera, pose, eye, distance, options, u(9, 0, 1));
+      if (no_hand[index])
+        pose = PanAwayFromHand(rig.camera, pose, eye, distance, options, u(9, 0, 1));
       rig.views.push_back({ViewStem(index) + ".jpg", pose, rotated[index], !no_hand[index]});
     }
   }
@@ -198,7 +199,7 @@ nlohmann::json JointsToJson(const HandModel& hand) {
     const Eigen::Vector3d& p = hand.joints[i];
     joints.push_back({{"index", i},
                       {"name", HandJointName(i)},
-                      {"parent", i == 0 ? -1 : ParentJoint(i)},
+                      {"parent", ParentJoint(i)},
                       {"position", {p.x(), p.y(), p.z()}}});
   }
   return {{"hand", EnumToString(hand.side)},
@@ -310,9 +311,9 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
   hand_options.side = options.hand;
   hand_options.scale = options.hand_scale;
   hand_options.voxel_mm = options.mesh_voxel_mm;
-  const SynthScene scene(BuildHand(hand_options), static_cast<uint32_t>(options.seed),
-                         options.second_hand ? std::optional<HandModel>(OtherHand(hand_options))
-                                             : std::nullopt);
+  const SynthScene scene(
+      BuildHand(hand_options), static_cast<uint32_t>(options.seed),
+      options.second_hand ? std::optional<HandModel>(OtherHand(hand_options)) : std::nullopt);
   SynthSummary summary;
   summary.mesh_seconds = SecondsSince(start);
   summary.hand_vertices = scene.hand().mesh.vertices.size();

@@ -53,30 +53,6 @@ const PoseTable kPoseTables[] = {
       {0, 0, {85, 100, 55}}}},
 };
 
-const char* const kJointNames[kNumHandJoints] = {
-    "WRIST",
-    "THUMB_CMC",
-    "THUMB_MCP",
-    "THUMB_IP",
-    "THUMB_TIP",
-    "INDEX_FINGER_MCP",
-    "INDEX_FINGER_PIP",
-    "INDEX_FINGER_DIP",
-    "INDEX_FINGER_TIP",
-    "MIDDLE_FINGER_MCP",
-    "MIDDLE_FINGER_PIP",
-    "MIDDLE_FINGER_DIP",
-    "MIDDLE_FINGER_TIP",
-    "RING_FINGER_MCP",
-    "RING_FINGER_PIP",
-    "RING_FINGER_DIP",
-    "RING_FINGER_TIP",
-    "PINKY_MCP",
-    "PINKY_PIP",
-    "PINKY_DIP",
-    "PINKY_TIP",
-};
-
 // The palm-ward unit direction perpendicular to `forward` that flexion bends the digit toward.
 // Fingers flex toward -z; the thumb flexes across the palm, toward +x and -z.
 Eigen::Vector3d FlexionDirection(int digit, const Eigen::Vector3d& forward) {
@@ -86,11 +62,6 @@ Eigen::Vector3d FlexionDirection(int digit, const Eigen::Vector3d& forward) {
 }
 
 }  // namespace
-
-const char* HandJointName(int joint) {
-  HR_CHECK(joint >= 0 && joint < kNumHandJoints, "joint index out of range");
-  return kJointNames[joint];
-}
 
 DigitAngles PoseAngles(HandPose pose, int digit) {
   HR_CHECK(digit >= 0 && digit < kNumDigits, "digit index out of range");

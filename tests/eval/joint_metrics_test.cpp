@@ -85,5 +85,14 @@ TEST(ParseHandJoints, ReadsTheRigSkeletonByMediapipeIndex) {
   EXPECT_FALSE(joints[6]);
 }
 
+TEST(ParseHandedness, ReadsTheSideOfEachJointsFile) {
+  using nlohmann::json;
+  EXPECT_EQ(ParseHandedness(json::parse(R"({"hand": "left"})")), Handedness::kLeft);
+  EXPECT_EQ(ParseHandedness(json::parse(R"({"handedness": "right"})")), Handedness::kRight);
+  EXPECT_EQ(ParseHandedness(json::parse(R"({"side": "left"})")), Handedness::kLeft);
+  EXPECT_EQ(ParseHandedness(json::parse(R"({"side": "both"})")), std::nullopt);
+  EXPECT_EQ(ParseHandedness(json::parse(R"({"joints": []})")), std::nullopt);
+}
+
 }  // namespace
 }  // namespace handrig

@@ -113,7 +113,7 @@ TEST(KeypointsEval, DISABLED_EvalCaptures) {
                 Median(doubtful_errors));
     std::printf("  per-joint median error %%:");
     for (int i = 0; i < kNumHandJoints; ++i)
-      std::printf(" %s %.1f", HandJointNames()[i], Median(joint_errors[i]));
+      std::printf(" %s %.1f", HandJointName(i), Median(joint_errors[i]));
     std::printf("\n");
     const HandDetectorTimings& t = detector.timings();
     std::printf("  cumulative: palm %.2f s, landmark %.2f s over %d runs\n", t.palm_seconds,

@@ -93,7 +93,7 @@ TEST(EstimateJoints3d, RecoversJointsFromNoisyKeypoints) {
   const double mpjpe = MeanJointError(result, &errors);
   EXPECT_LT(mpjpe, 0.001) << "MPJPE in metres";
   for (int j = 0; j < kNumHandJoints; ++j) {
-    EXPECT_LT(errors[j], 0.002) << HandJointNames()[j];
+    EXPECT_LT(errors[j], 0.002) << HandJointName(j);
     EXPECT_EQ(result.joints[j].source, JointSource::kTriangulated);
     EXPECT_GE(result.joints[j].views.size(), 20u);
     EXPECT_LT(result.joints[j].reprojection_rms_px, 4);
@@ -129,7 +129,7 @@ TEST(EstimateJoints3d, IgnoresSecondHandsSwappedFingersAndWrongLabels) {
   const Joints3dResult result = EstimateJoints3d(views, {});
   std::array<double, kNumHandJoints> errors;
   EXPECT_LT(MeanJointError(result, &errors), 0.0012);
-  for (int j = 0; j < kNumHandJoints; ++j) EXPECT_LT(errors[j], 0.003) << HandJointNames()[j];
+  for (int j = 0; j < kNumHandJoints; ++j) EXPECT_LT(errors[j], 0.003) << HandJointName(j);
   EXPECT_EQ(result.handedness, Handedness::kRight);
   const auto& rejected = result.views_rejected;
   for (int v : {5, 6, 7, 13})
@@ -183,8 +183,8 @@ TEST(EstimateJoints3d, JointSeenOnceIsPlacedFromTheDepthMap) {
   EXPECT_FALSE(result.warnings.empty());
   // Triangulated joints lie behind the visible skin, by less than a finger's thickness.
   for (int j : {6, 10, 14}) {
-    EXPECT_GT(result.joints[j].skin_offset, 0.001) << HandJointNames()[j];
-    EXPECT_LT(result.joints[j].skin_offset, 0.015) << HandJointNames()[j];
+    EXPECT_GT(result.joints[j].skin_offset, 0.001) << HandJointName(j);
+    EXPECT_LT(result.joints[j].skin_offset, 0.015) << HandJointName(j);
   }
 }
 

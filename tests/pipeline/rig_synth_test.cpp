@@ -42,7 +42,7 @@ double Seconds(Clock::time_point since) {
 
 DetectedJoints JointsFromJson(const nlohmann::json &json) {
   DetectedJoints joints;
-  joints.side = json.at("hand") == "left" ? HandSide::kLeft : HandSide::kRight;
+  joints.side = json.at("hand") == "left" ? Handedness::kLeft : Handedness::kRight;
   for (const nlohmann::json &j : json.at("joints")) {
     const int i = j.at("index").get<int>();
     for (int c = 0; c < 3; ++c) joints.positions[i][c] = j["position"][c].get<double>();
@@ -143,7 +143,7 @@ std::array<Eigen::Isometry3d, kNumRigJoints> GeneratorPoseSkinning(const Skeleto
     const bool finger_metacarpal = j >= 5 && (j - 5) % 5 == 0;
     if (child > 0 && j != kRigWrist && !finger_metacarpal) {
       int detected = -1;
-      for (int d = 0; d < kNumDetectedJoints; ++d)
+      for (int d = 0; d < kNumHandJoints; ++d)
         if (RigJointFromDetected(d) == child) detected = d;
       rotation[j] = SynthBoneFrame(h.fist, detected) * SynthBoneFrame(h.rest, detected).transpose();
     }
@@ -163,7 +163,7 @@ std::array<Eigen::Isometry3d, kNumRigJoints> GeneratorPoseSkinning(const Skeleto
 TEST(RigSynth, SkinnedFistMatchesTheGeneratorsFist) {
   const PosedHands &h = Hands();
   DetectedJoints joints;
-  for (int d = 0; d < kNumDetectedJoints; ++d) {
+  for (int d = 0; d < kNumHandJoints; ++d) {
     joints.positions[d] = h.rest.joints[d];
     joints.confidence[d] = 1;
   }
@@ -239,7 +239,7 @@ int SelfIntersections(const std::vector<Eigen::Vector3f> &v, const std::vector<E
 TEST(RigSynth, NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
   const PosedHands &h = Hands();
   DetectedJoints joints;
-  for (int d = 0; d < kNumDetectedJoints; ++d) {
+  for (int d = 0; d < kNumHandJoints; ++d) {
     joints.positions[d] = h.rest.joints[d];
     joints.confidence[d] = 1;
   }
@@ -276,16 +276,16 @@ TEST(RigSynth, LeftHand) {
   o.voxel_mm = 1.5;
   const HandModel hand = BuildHand(o);
   DetectedJoints joints;
-  joints.side = HandSide::kLeft;
-  for (int d = 0; d < kNumDetectedJoints; ++d) {
+  joints.side = Handedness::kLeft;
+  for (int d = 0; d < kNumHandJoints; ++d) {
     joints.positions[d] = hand.joints[d];
     joints.confidence[d] = 1;
   }
   SkeletonSummary summary;
   const Skeleton s = BuildRigSkeleton(joints, hand.mesh, {}, &summary);
   double mpjpe = 0;
-  for (int d = 0; d < kNumDetectedJoints; ++d)
-    mpjpe += (s.position[RigJointFromDetected(d)] - hand.joints[d]).norm() / kNumDetectedJoints;
+  for (int d = 0; d < kNumHandJoints; ++d)
+    mpjpe += (s.position[RigJointFromDetected(d)] - hand.joints[d]).norm() / kNumHandJoints;
   std::printf("left hand: MPJPE %.2f mm, %zu warnings\n", 1e3 * mpjpe, s.warnings.size());
   EXPECT_LT(mpjpe, 0.002);
   for (int j = 0; j < kNumRigJoints; ++j) {
@@ -308,7 +308,7 @@ TEST(RigSynth, SpeedOfSkeletonSkinAndExportOnAFortyThousandFaceMesh) {
   o.voxel_mm = 1.85;  // ~40 000 faces
   const HandModel hand = BuildHand(o);
   DetectedJoints joints;
-  for (int d = 0; d < kNumDetectedJoints; ++d) {
+  for (int d = 0; d < kNumHandJoints; ++d) {
     joints.positions[d] = hand.joints[d];
     joints.confidence[d] = 1;
   }

@@ -21,7 +21,7 @@ inline const TriangleMesh& SampleMesh() {
 inline DetectedJoints SampleJoints() {
   const nlohmann::json json = ReadJson(SampleGt() / "joints.json");
   DetectedJoints joints;
-  joints.side = json.at("hand") == "left" ? HandSide::kLeft : HandSide::kRight;
+  joints.side = json.at("hand") == "left" ? Handedness::kLeft : Handedness::kRight;
   for (const nlohmann::json& j : json.at("joints")) {
     const int i = j.at("index").get<int>();
     joints.positions[i] = {j["position"][0].get<double>(), j["position"][1].get<double>(),

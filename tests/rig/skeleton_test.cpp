@@ -30,7 +30,7 @@ TEST(RigJoints, OpenXrNamesHierarchyAndMediaPipeMapping) {
   EXPECT_EQ(RigJointParent(1), 0);
   EXPECT_EQ(RigJointChild(0), 10);  // wrist's +y: middle metacarpal
   std::set<int> mapped;
-  for (int d = 0; d < kNumDetectedJoints; ++d) mapped.insert(RigJointFromDetected(d));
+  for (int d = 0; d < kNumHandJoints; ++d) mapped.insert(RigJointFromDetected(d));
   EXPECT_EQ(mapped.size(), 21u);
   EXPECT_EQ(RigJointFromDetected(5), 6);    // INDEX_FINGER_MCP -> index-finger-phalanx-proximal
   EXPECT_EQ(RigJointFromDetected(20), 24);  // PINKY_TIP
@@ -39,9 +39,9 @@ TEST(RigJoints, OpenXrNamesHierarchyAndMediaPipeMapping) {
 
 double Mpjpe(const Skeleton& s, const DetectedJoints& gt) {
   double sum = 0;
-  for (int d = 0; d < kNumDetectedJoints; ++d)
+  for (int d = 0; d < kNumHandJoints; ++d)
     sum += (s.position[RigJointFromDetected(d)] - gt.positions[d]).norm();
-  return sum / kNumDetectedJoints;
+  return sum / kNumHandJoints;
 }
 
 TEST(BuildRigSkeleton, KeepsGroundTruthBoneAxisJointsInPlace) {
@@ -68,8 +68,8 @@ TEST(BuildRigSkeleton, CentresNoisyJointsBackOntoTheBoneAxes) {
   std::normal_distribution<double> noise(0, 0.003);  // 3 mm per axis, like keypoints3d
   for (auto& p : noisy.positions) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
   double before = 0;
-  for (int d = 0; d < kNumDetectedJoints; ++d)
-    before += (noisy.positions[d] - gt.positions[d]).norm() / kNumDetectedJoints;
+  for (int d = 0; d < kNumHandJoints; ++d)
+    before += (noisy.positions[d] - gt.positions[d]).norm() / kNumHandJoints;
   const Skeleton s = BuildRigSkeleton(noisy, SampleMesh(), {});
   const double after = Mpjpe(s, gt);
   std::printf("noisy joints: MPJPE %.2f mm before, %.2f mm after the skeleton stage\n",

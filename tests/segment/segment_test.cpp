@@ -27,7 +27,7 @@ std::vector<SegmentView> Views(const HandScene& s) {
 
 HandJoints3d Joints(const HandScene& s, const Eigen::Vector3d& shift = Eigen::Vector3d::Zero()) {
   HandJoints3d j;
-  for (int i = 0; i < kNumHandJoints3d; ++i) {
+  for (int i = 0; i < kNumHandJoints; ++i) {
     j.position[i] = s.joints[i] + shift;
     j.confidence[i] = 1;
   }

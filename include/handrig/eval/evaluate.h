@@ -20,8 +20,10 @@
 //               depth_maps {"geometric": n, "photometric": n, "absent": n}
 //   fused       (fusion): see ToJson(CloudComparison) in eval/surface_metrics.h
 //   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology),
-//               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh evaluated)
-//   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source"
+//               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh
+//               evaluated)
+//   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source",
+//               "handedness" (left/right) and "handedness_correct" (against gt/joints.json)
 //   skeleton    (skeleton): the same for rig/skeleton.json's joints
 //   masks       (segment): see EvaluateMasks in eval/mask_metrics.h (IoU with the GT hand masks)
 //   texture     (mesh, texture): see TextureScoresToJson in eval/texture_metrics.h, plus

@@ -1,23 +1,25 @@
 #pragma once
-// Hand joint accuracy: 21 joints in MediaPipe order (0 wrist; per digit thumb, index, middle,
-// ring, pinky 4 joints from the base to the tip), positions in metres in the GT frame.
+// Hand joint accuracy: the 21 joints in MediaPipe order (core/hand_joints.h; bones are
+// (ParentJoint(j), j), 20 of them), positions in metres in the GT frame.
 #include <Eigen/Core>
 #include <array>
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "handrig/core/hand_joints.h"
+
 namespace handrig {
 
-inline constexpr int kNumEvalJoints = 21;
-// The parent of joint j > 0 in MediaPipe's tree: bones are (parent, j), 20 of them.
-constexpr int EvalJointParent(int joint) { return (joint - 1) % 4 == 0 ? 0 : joint - 1; }
-
 // A joint that was not reconstructed is nullopt.
-using HandJoints = std::array<std::optional<Eigen::Vector3d>, kNumEvalJoints>;
+using HandJoints = std::array<std::optional<Eigen::Vector3d>, kNumHandJoints>;
 
 // Parses {"joints": [{"index": i, "name": "...", "position": [x, y, z]}, ...]} (entries without
 // "index" take their array position). Throws Error on another shape or an index outside 0..20.
 HandJoints ParseHandJoints(const nlohmann::json& json);
+
+// The side a joints file names: "hand" (synth's gt/joints.json), "handedness"
+// (keypoints/joints3d.json) or "side" (rig/skeleton.json); nullopt when it names none.
+std::optional<Handedness> ParseHandedness(const nlohmann::json& json);
 
 struct JointMetrics {
   int num_gt = 0;             // GT joints present (21 for a complete GT)
@@ -28,7 +30,7 @@ struct JointMetrics {
   double pck_5mm = 0, pck_10mm = 0, pck_20mm = 0;
   int num_bones = 0;               // bones with both ends in both sets (20 when complete)
   double bone_length_error_m = 0;  // mean |length_rec - length_gt| over those bones
-  std::array<std::optional<double>, kNumEvalJoints> error_m;  // per joint; nullopt when missing
+  std::array<std::optional<double>, kNumHandJoints> error_m;  // per joint; nullopt when missing
 };
 
 // Both in the same frame and units (metres).

@@ -25,25 +25,12 @@
 #include <string>
 #include <vector>
 
+#include "handrig/core/hand_joints.h"
 #include "handrig/core/options.h"
 #include "handrig/geometry/camera.h"
 #include "handrig/io/depth_map.h"
 
 namespace handrig {
-
-inline constexpr int kNumHandJoints = 21;
-
-// The 21 joints in MediaPipe order: "WRIST", "THUMB_CMC", ..., "PINKY_TIP".
-const std::array<const char*, kNumHandJoints>& HandJointNames();
-// Parent joint index of each joint (-1 for the wrist), MediaPipe's kinematic tree.
-const std::array<int, kNumHandJoints>& HandJointParents();
-
-enum class Handedness { kLeft, kRight };
-template <>
-struct EnumNames<Handedness> {
-  static constexpr std::array<std::pair<Handedness, const char*>, 2> kNames{
-      {{Handedness::kLeft, "left"}, {Handedness::kRight, "right"}}};
-};
 
 // One hand detected in one view.
 struct HandObservation {

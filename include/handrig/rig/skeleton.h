@@ -32,6 +32,7 @@
 #include <string>
 #include <vector>
 
+#include "handrig/core/hand_joints.h"
 #include "handrig/core/options.h"
 #include "handrig/io/ply.h"
 
@@ -39,9 +40,7 @@ namespace handrig {
 
 // ---- Joint sets ------------------------------------------------------------------------------
 
-// MediaPipe hand landmarks: 0 wrist; per digit (thumb, index, middle, ring, pinky) 4 joints from
-// the base (thumb: CMC, MCP, IP, TIP; fingers: MCP, PIP, DIP, TIP).
-inline constexpr int kNumDetectedJoints = 21;
+// Detected joints: the 21 MediaPipe hand landmarks (core/hand_joints.h).
 // OpenXR / WebXR hand joints without `palm`: 0 wrist; thumb 1..4 (metacarpal, phalanx-proximal,
 // phalanx-distal, tip); each finger f = 0..3 (index..pinky) at 5 + 5 f: metacarpal,
 // phalanx-proximal, phalanx-intermediate, phalanx-distal, tip.
@@ -58,18 +57,11 @@ int RigJointFromDetected(int detected);  // MediaPipe index -> rig index (21 -> 
 // The rig joint index of the k-th joint of a digit (thumb k = 0..3, fingers k = 0..4).
 int RigDigitJoint(int digit, int k);
 
-enum class HandSide { kRight, kLeft };
-template <>
-struct EnumNames<HandSide> {
-  static constexpr std::array<std::pair<HandSide, const char*>, 2> kNames{
-      {{HandSide::kRight, "right"}, {HandSide::kLeft, "left"}}};
-};
-
 // The keypoints3d result: positions in the mesh's frame and units, MediaPipe order.
 struct DetectedJoints {
-  std::array<Eigen::Vector3d, kNumDetectedJoints> positions;
-  std::array<double, kNumDetectedJoints> confidence;  // 0..1; 0 = not detected
-  HandSide side = HandSide::kRight;
+  std::array<Eigen::Vector3d, kNumHandJoints> positions;
+  std::array<double, kNumHandJoints> confidence;  // 0..1; 0 = not detected
+  Handedness side = Handedness::kRight;
 };
 
 // ---- Skeleton --------------------------------------------------------------------------------
@@ -93,7 +85,7 @@ struct EnumNames<RigJointSource> {
 };
 
 struct Skeleton {
-  HandSide side = HandSide::kRight;
+  Handedness side = Handedness::kRight;
   double hand_length = 0;  // wrist -> middle fingertip along the bones, world units
   std::array<Eigen::Vector3d, kNumRigJoints> position;
   std::array<Eigen::Matrix3d, kNumRigJoints> rotation;  // world from joint (see header comment)

@@ -48,6 +48,7 @@
 #include <string>
 #include <vector>
 
+#include "handrig/core/hand_joints.h"
 #include "handrig/core/options.h"
 #include "handrig/geometry/camera.h"
 #include "handrig/io/colmap_model.h"
@@ -56,16 +57,11 @@
 
 namespace handrig {
 
-inline constexpr int kNumHandJoints3d = 21;
-// MediaPipe's joint tree: parent of each joint (-1 for the wrist).
-inline constexpr std::array<int, kNumHandJoints3d> kHandJointParents = {
-    -1, 0, 1, 2, 3, 0, 5, 6, 7, 0, 9, 10, 11, 0, 13, 14, 15, 0, 17, 18, 19};
-
 // 21 hand joints in MediaPipe order (0 wrist, 1-4 thumb, 5-8 index, ..., 17-20 pinky), world frame,
 // model units. Joints with confidence < SegmentOptions::min_joint_confidence are not used.
 struct HandJoints3d {
-  std::array<Eigen::Vector3d, kNumHandJoints3d> position;
-  std::array<double, kNumHandJoints3d> confidence;  // 0..1
+  std::array<Eigen::Vector3d, kNumHandJoints> position;
+  std::array<double, kNumHandJoints> confidence;  // 0..1
 };
 
 // One camera of the dense workspace.

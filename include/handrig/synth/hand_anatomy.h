@@ -11,12 +11,12 @@
 #include <string>
 #include <utility>
 
+#include "handrig/core/hand_joints.h"
 #include "handrig/core/options.h"
 
 namespace handrig {
 
 enum class HandPose { kFlat, kSpread, kCurl, kFist, kPoint };
-enum class Handedness { kRight, kLeft };
 
 template <>
 struct EnumNames<HandPose> {
@@ -29,24 +29,7 @@ struct EnumNames<HandPose> {
   }};
 };
 
-template <>
-struct EnumNames<Handedness> {
-  static constexpr std::array<std::pair<Handedness, const char*>, 2> kNames = {{
-      {Handedness::kRight, "right"},
-      {Handedness::kLeft, "left"},
-  }};
-};
-
-// MediaPipe hand landmark order: 0 wrist; per digit 4 joints from the base (thumb: CMC, MCP, IP,
-// TIP; fingers: MCP, PIP, DIP, TIP); digits thumb, index, middle, ring, pinky.
-inline constexpr int kNumHandJoints = 21;
-inline constexpr int kNumDigits = 5;
-inline constexpr int kWristJoint = 0;
-
-constexpr int DigitJoint(int digit, int k) { return 1 + 4 * digit + k; }  // k = 0 base .. 3 tip
-constexpr int ParentJoint(int joint) { return (joint - 1) % 4 == 0 ? kWristJoint : joint - 1; }
-constexpr bool IsTipJoint(int joint) { return joint > 0 && (joint - 1) % 4 == 3; }
-const char* HandJointName(int joint);  // MediaPipe's names: "WRIST", "THUMB_CMC", ..., "PINKY_TIP"
+// Joints in MediaPipe order: core/hand_joints.h.
 
 // Anthropometry of one digit of an adult hand with hand length (wrist crease to middle fingertip)
 // kHandLengthMm, in the hand frame, millimetres.
