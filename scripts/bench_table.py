@@ -25,9 +25,12 @@ METRICS = [
     ("mesh", "completeness_1mm", "compl@1mm", "{:.2f}"),
     ("mesh", "fscore_2mm.fscore", "F@2mm", "{:.2f}"),
     ("mesh", "topology.watertight", "watertight", "{}"),
+    ("mesh", "topology.genus", "genus", "{}"),
+    ("mesh", "finger_separation.min_separated", "fingers apart", "{:.0%}"),
     ("masks", "iou_median", "mask IoU", "{:.2f}"),
     ("joints", "mpjpe_mm", "MPJPE mm", "{:.1f}"),
     ("joints", "pck_10mm", "PCK@10", "{:.2f}"),
+    ("joints", "handedness_correct", "side ok", "{}"),
     ("skeleton", "mpjpe_mm", "skel MPJPE mm", "{:.1f}"),
     ("texture", "psnr_db_median", "PSNR dB", "{:.1f}"),
     ("texture", "ssim_mean", "SSIM", "{:.2f}"),
@@ -47,6 +50,7 @@ MESH_ANCHOR = [
     ("F@2mm", "fscore_2mm.fscore", "{:.2f}"),
     ("watertight", "topology.watertight", "{}"),
     ("components", "topology.num_components", "{}"),
+    ("genus", "topology.genus", "{}"),
 ]
 
 

@@ -13,6 +13,7 @@
 #include "handrig/core/files.h"
 #include "handrig/eval/alignment.h"
 #include "handrig/eval/depth_metrics.h"
+#include "handrig/eval/finger_separation.h"
 #include "handrig/eval/joint_metrics.h"
 #include "handrig/eval/mask_metrics.h"
 #include "handrig/eval/sfm_metrics.h"
@@ -174,6 +175,17 @@ std::optional<std::pair<Eigen::Vector3d, double>> WristCutInGtFrame(const fs::pa
       gt_normal, gt_normal.dot(gt_from_rec.translation) + gt_from_rec.scale * offset / length);
 }
 
+// Against the whole GT hand (the wrist cut does not reach the fingers).
+Json FingerSeparationJson(const TriangleMesh& mesh_in_gt_frame, const GroundTruth& gt) {
+  if (!gt.joints) return Missing("the ground truth has no joints.json");
+  std::array<Eigen::Vector3d, kNumHandJoints> joints;
+  for (int j = 0; j < kNumHandJoints; ++j) {
+    if (!(*gt.joints)[j]) return Missing("the ground truth lacks a joint");
+    joints[j] = *(*gt.joints)[j];
+  }
+  return ToJson(CompareFingerSeparation(mesh_in_gt_frame, gt.hand_mesh, joints));
+}
+
 Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const GroundTruth& gt,
                   const Sim3& gt_from_rec) {
   TriangleMesh mesh = ReadPlyMesh(mesh_file);
@@ -194,6 +206,7 @@ Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const Gr
   }
   Json json = ToJson(CompareMeshes(mesh, gt_hand));
   json["topology"] = topology;
+  json["finger_separation"] = FingerSeparationJson(mesh, gt);
   json["wrist_cut"] = wrist_cut;
   json["file"] = mesh_file.string();
   return json;

@@ -113,6 +113,12 @@ MeshTopology AnalyseTopology(const TriangleMesh& mesh) {
   for (size_t f = 0; f < mesh.faces.size(); ++f) {
     if (components.Find(f) == f) ++topology.num_components;
   }
+  std::vector<bool> used(mesh.vertices.size(), false);
+  for (const Eigen::Vector3i& face : mesh.faces)
+    for (int k = 0; k < 3; ++k) used[face[k]] = true;
+  topology.euler_characteristic = static_cast<long>(std::count(used.begin(), used.end(), true)) -
+                                  static_cast<long>(edges.size()) +
+                                  static_cast<long>(mesh.faces.size());
   return topology;
 }
 
@@ -123,7 +129,8 @@ nlohmann::json ToJson(const MeshTopology& t) {
           {"boundary_edges", t.boundary_edges},
           {"non_manifold_edges", t.non_manifold_edges},
           {"misoriented_edges", t.misoriented_edges},
-          {"num_components", t.num_components}};
+          {"num_components", t.num_components},
+          {"genus", t.watertight() ? nlohmann::json(t.genus()) : nlohmann::json()}};
 }
 
 CloudComparison CompareCloudToMesh(const std::vector<Eigen::Vector3d>& points,

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 
 #include "test_meshes.h"
@@ -67,6 +68,35 @@ TEST(AnalyseTopology, ClosedSphereIsWatertightWithOneComponent) {
   EXPECT_EQ(t.num_faces, 20u * 64);
 }
 
+// A torus of n x m quads, each split in two, consistently oriented.
+TriangleMesh Torus(int n, int m) {
+  TriangleMesh torus;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
+      torus.vertices.emplace_back((2 + std::cos(v)) * std::cos(u), (2 + std::cos(v)) * std::sin(u),
+                                  std::sin(v));
+    }
+  auto id = [&](int i, int j) { return (i % n) * m + j % m; };
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < m; ++j) {
+      torus.faces.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
+      torus.faces.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
+    }
+  return torus;
+}
+
+TEST(AnalyseTopology, GenusCountsHandles) {
+  EXPECT_EQ(AnalyseTopology(Icosphere(2)).genus(), 0);
+  const MeshTopology torus = AnalyseTopology(Torus(24, 12));
+  ASSERT_TRUE(torus.watertight());
+  EXPECT_EQ(torus.genus(), 1);
+  EXPECT_EQ(ToJson(torus)["genus"], 1);
+  TriangleMesh holed = Torus(24, 12);
+  holed.faces.pop_back();
+  EXPECT_TRUE(ToJson(AnalyseTopology(holed))["genus"].is_null());
+}
+
 TEST(AnalyseTopology, DetectsAHoleAndAFlippedFace) {
   TriangleMesh holed = Icosphere(2);
   holed.faces.pop_back();
@@ -98,6 +128,7 @@ TEST(AnalyseTopology, CountsTwoComponents) {
   const MeshTopology t = AnalyseTopology(two);
   EXPECT_EQ(t.num_components, 2);
   EXPECT_TRUE(t.watertight());
+  EXPECT_EQ(t.genus(), 0);
 }
 
 TEST(CompareCloudToMesh, KeepsOnlyPointsNearTheSurface) {

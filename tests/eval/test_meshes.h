@@ -3,6 +3,7 @@
 #include <Eigen/Core>
 #include <map>
 #include <utility>
+#include <vector>
 
 #include "handrig/io/ply.h"
 
@@ -45,6 +46,38 @@ inline TriangleMesh Icosphere(int levels, double radius = 1,
   for (const auto& p : v) mesh.vertices.push_back((centre + radius * p).cast<float>());
   mesh.faces = f;
   return mesh;
+}
+
+// An axis-aligned box from lo to hi, 12 faces counter-clockwise seen from outside; watertight.
+inline TriangleMesh Box(const Eigen::Vector3d& lo, const Eigen::Vector3d& hi) {
+  TriangleMesh mesh;
+  for (int c = 0; c < 8; ++c)
+    mesh.vertices.emplace_back(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(),
+                               c & 4 ? hi.z() : lo.z());
+  // Per axis, the low and the high face as quads of corner indices.
+  const int quads[6][4] = {{0, 2, 6, 4}, {1, 3, 7, 5}, {0, 1, 5, 4},
+                           {2, 3, 7, 6}, {0, 1, 3, 2}, {4, 5, 7, 6}};
+  const Eigen::Vector3f centre = (0.5 * (lo + hi)).cast<float>();
+  for (const auto& q : quads)
+    for (const Eigen::Vector3i& f :
+         {Eigen::Vector3i(q[0], q[1], q[2]), Eigen::Vector3i(q[0], q[2], q[3])}) {
+      const Eigen::Vector3f& a = mesh.vertices[f[0]];
+      const Eigen::Vector3f n = (mesh.vertices[f[1]] - a).cross(mesh.vertices[f[2]] - a);
+      mesh.faces.push_back(n.dot(a - centre) > 0 ? f : Eigen::Vector3i(f[0], f[2], f[1]));
+    }
+  return mesh;
+}
+
+// All meshes in one (vertex indices offset).
+inline TriangleMesh Merged(const std::vector<TriangleMesh>& meshes) {
+  TriangleMesh all;
+  for (const TriangleMesh& m : meshes) {
+    const int offset = static_cast<int>(all.vertices.size());
+    all.vertices.insert(all.vertices.end(), m.vertices.begin(), m.vertices.end());
+    for (const Eigen::Vector3i& f : m.faces)
+      all.faces.push_back(f + Eigen::Vector3i::Constant(offset));
+  }
+  return all;
 }
 
 }  // namespace handrig::testing

@@ -20,6 +20,7 @@
 //               depth_maps {"geometric": n, "photometric": n, "absent": n}
 //   fused       (fusion): see ToJson(CloudComparison) in eval/surface_metrics.h
 //   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology),
+//               "finger_separation": ToJson(FingerSeparation) (eval/finger_separation.h),
 //               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh
 //               evaluated)
 //   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source",

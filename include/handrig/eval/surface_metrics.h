@@ -54,11 +54,14 @@ struct MeshTopology {
   size_t non_manifold_edges = 0;  // used by more than two faces
   size_t misoriented_edges = 0;   // used by two faces in the same direction
   int num_components = 0;         // faces connected through shared edges
+  long euler_characteristic = 0;  // V - E + F over the vertices that faces use
   // Every edge used by exactly two faces, in opposite directions.
   bool watertight() const {
     return num_faces > 0 && boundary_edges == 0 && non_manifold_edges == 0 &&
            misoriented_edges == 0;
   }
+  // Handles summed over the components (sphere 0, torus 1); meaningful when watertight.
+  int genus() const { return static_cast<int>(num_components - euler_characteristic / 2); }
 };
 
 // Works on vertex indices (no welding of coincident vertices). Faces with a repeated index count
@@ -66,7 +69,7 @@ struct MeshTopology {
 MeshTopology AnalyseTopology(const TriangleMesh& mesh);
 
 // Keys: num_vertices, num_faces, watertight, boundary_edges, non_manifold_edges,
-// misoriented_edges, num_components.
+// misoriented_edges, num_components, genus (null unless watertight).
 nlohmann::json ToJson(const MeshTopology& topology);
 
 // A point cloud (e.g. fused.ply) against the GT hand: only points within near_m of the GT hand
