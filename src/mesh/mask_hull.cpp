@@ -33,6 +33,7 @@ std::vector<float> SignedDistancePx(const cv::Mat& mask) {
 MaskHull::MaskHull(const std::vector<MeshView>& views, int min_views) : min_views_(min_views) {
   HR_CHECK(min_views >= 1);
   for (const MeshView& in : views) {
+    if (in.mask.empty()) continue;  // no mask for this view (it may carry a depth map only)
     if (in.mask.type() != CV_8UC1 || in.mask.cols != in.camera.width ||
         in.mask.rows != in.camera.height)
       throw Error("mesh: a hand mask does not fit its camera",

@@ -15,6 +15,7 @@
 #include "handrig/core/error.h"
 #include "handrig/core/threads.h"
 #include "handrig/geometry/marching_cubes.h"
+#include "free_space.h"
 #include "mask_hull.h"
 
 namespace handrig {
@@ -220,26 +221,46 @@ class NearSamples {
   std::unordered_map<int64_t, std::vector<size_t>> cells_;
 };
 
+// Which part of the bound made a grid point outside.
+enum class BoundTerm { kNone, kBox, kPlane, kMask, kFreeSpace };
+
 // Signed distance (> 0 outside) to the region the hand may occupy: in front of the support planes,
-// distal of the wrist cut, inside the mask hull (by more than the margin) and inside a box around
-// the samples (so that the surface never reaches the mesher's bounding sphere).
+// distal of the wrist cut, inside the mask hull (by more than the margin), outside the space the
+// depth maps see through, and inside a box around the samples (so that the surface never reaches
+// the mesher's bounding sphere).
 struct HandBound {
   std::vector<CutPlane> planes;  // normal into the allowed side
   const mesh_internal::MaskHull* hull = nullptr;
   double hull_margin = 0;
-  // Where a point was seen the points decide, not the masks: a mask error (a finger missed in
-  // two views) must not punch a tunnel through observed surface. The masks carve the space
-  // that no point supports (the unseen palm's Poisson bulge, webs between fingers).
+  const mesh_internal::FreeSpace* free_space = nullptr;
+  // Where a point was seen the points decide, not the masks or the depth maps: a mask error (a
+  // finger missed in two views) or a depth map bleeding the table into a finger's edge must not
+  // punch a tunnel through observed surface. The carving acts on the space that no point
+  // supports (the unseen palm's Poisson bulge, webs between and under the fingers).
   const NearSamples* seen = nullptr;
   Eigen::AlignedBox3d box;
 
-  double operator()(const Eigen::Vector3d& p) const {
+  double operator()(const Eigen::Vector3d& p, BoundTerm* term = nullptr) const {
+    BoundTerm t = BoundTerm::kNone;
     double d = (box.min() - p).cwiseMax(p - box.max()).maxCoeff();
-    for (const CutPlane& c : planes) d = std::max(d, c.offset - c.normal.dot(p));
-    if (hull && d <= 0) {
-      const double h = hull->SignedDistance(p) - hull_margin;
-      if (h > d && !(seen && seen->Any(p))) d = h;
+    if (d > 0) t = BoundTerm::kBox;
+    for (const CutPlane& c : planes) {
+      const double e = c.offset - c.normal.dot(p);
+      if (e > d) {
+        d = e;
+        if (d > 0) t = BoundTerm::kPlane;
+      }
     }
+    if (d <= 0 && (hull || free_space)) {
+      const double h = hull ? hull->SignedDistance(p) - hull_margin : mesh_internal::kNotCarved;
+      const double f = free_space ? free_space->SignedDistance(p) : mesh_internal::kNotCarved;
+      const double carve = std::max(h, f);
+      if (carve > d && !(seen && seen->Any(p))) {
+        d = carve;
+        if (d > 0) t = f >= h ? BoundTerm::kFreeSpace : BoundTerm::kMask;
+      }
+    }
+    if (term) *term = t;
     return d;
   }
 };
@@ -283,11 +304,16 @@ double PoissonScale(double spacing, const std::vector<double>& probes) {
   return g;
 }
 
+// Grid points inside the Poisson surface that the bound set outside, by the part that did it.
+struct BoundCounts {
+  size_t by_masks = 0, by_free_space = 0, by_planes_or_box = 0;
+};
+
 // The meshed function max(Poisson, bound) on a grid of `voxel` (model units, < 0 inside). The
 // bound is evaluated only where Poisson is inside or within two voxels of its surface (elsewhere
 // the maximum is outside anyway).
 mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound, double voxel,
-                                        double spacing) {
+                                        double spacing, BoundCounts* counts) {
   mesh_internal::ValueGrid g = MakeGrid(bound.box, voxel);
   std::vector<Eigen::Vector3d> probes;
   const size_t step = std::max<size_t>(1, s.points.size() / 4000);
@@ -299,15 +325,31 @@ mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound
       mesh_internal::EvaluatePoisson(s.points, s.normals, g.origin, voxel, g.n, probes);
   const double scale = PoissonScale(spacing, poisson.probes);
   g.values = std::move(poisson.grid);
+  std::vector<BoundCounts> slab_counts(g.n[2]);
   ParallelFor(0, g.n[2], [&](int k) {
+    BoundCounts& c = slab_counts[k];
     for (int j = 0; j < g.n[1]; ++j)
       for (int i = 0; i < g.n[0]; ++i) {
         float& v = g.values[g.Index(i, j, k)];
         double d = v / scale;
-        if (d < 2 * voxel) d = std::max(d, bound(g.Point(i, j, k)));
+        if (d < 2 * voxel) {
+          BoundTerm term = BoundTerm::kNone;
+          const double b = bound(g.Point(i, j, k), &term);
+          if (d < 0 && b > 0) {
+            c.by_masks += term == BoundTerm::kMask;
+            c.by_free_space += term == BoundTerm::kFreeSpace;
+            c.by_planes_or_box += term == BoundTerm::kPlane || term == BoundTerm::kBox;
+          }
+          d = std::max(d, b);
+        }
         v = static_cast<float>(d);
       }
   });
+  for (const BoundCounts& c : slab_counts) {
+    counts->by_masks += c.by_masks;
+    counts->by_free_space += c.by_free_space;
+    counts->by_planes_or_box += c.by_planes_or_box;
+  }
   return g;
 }
 
@@ -415,6 +457,20 @@ MeshStats AnalyseMesh(const TriangleMesh& m) {
   return s;
 }
 
+FloatMap MinPoolDepth(const FloatMap& depth, int factor) {
+  HR_CHECK(factor >= 1 && depth.channels <= 1);
+  if (factor == 1 || depth.width == 0) return depth;
+  FloatMap out = FloatMap::Filled((depth.width + factor - 1) / factor,
+                                  (depth.height + factor - 1) / factor, 1, 0.0f);
+  for (int r = 0; r < depth.height; ++r)
+    for (int c = 0; c < depth.width; ++c) {
+      const float d = depth.data[depth.Index(r, c)];
+      float& o = out.data[out.Index(r / factor, c / factor)];
+      if (d > 0 && (o <= 0 || d < o)) o = d;
+    }
+  return out;
+}
+
 void ClipMeshWithPlane(TriangleMesh* mesh, const CutPlane& plane) {
   mesh_internal::ClipWithPlane(mesh, plane.normal, plane.offset);
   mesh->normals.clear();
@@ -480,8 +536,16 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
     throw Error("mesh: too few hand samples left (" + std::to_string(samples.points.size()) + ")",
                 std::to_string(summary.carved_samples) + " were outside the hand masks",
                 "check segment/masks, or set mesh.carve_min_views=0");
+  std::optional<mesh_internal::FreeSpace> free_space;
+  if (options.freespace_min_views > 0 && !in.views.empty()) {
+    // Discs of one spacing's radius close the gaps between neighbouring samples.
+    free_space.emplace(in.views, samples.points, spacing, options.freespace_min_views,
+                       options.freespace_margin_mm * mm);
+    summary.freespace_views = free_space->num_views();
+    if (free_space->num_views() > 0) bound.free_space = &*free_space;
+  }
   std::optional<NearSamples> seen;
-  if (hull) {
+  if (bound.hull || bound.free_space) {
     seen.emplace(samples.points, 2 * spacing);
     bound.seen = &*seen;
   }
@@ -491,8 +555,11 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
 
   auto t = Clock::now();
   const double voxel = options.grid_voxel_mm * mm;
-  mesh_internal::ValueGrid grid = SampleImplicit(samples, bound, voxel, spacing);
+  BoundCounts counts;
+  mesh_internal::ValueGrid grid = SampleImplicit(samples, bound, voxel, spacing, &counts);
   summary.grid_points = grid.size();
+  summary.mask_carved_points = counts.by_masks;
+  summary.freespace_carved_points = counts.by_free_space;
   summary.seconds_poisson = Seconds(t);
   t = Clock::now();
   const auto topology = mesh_internal::MakeBallTopology(&grid, static_cast<float>(0.5 * voxel),
@@ -513,11 +580,14 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   grid = {};
   summary.raw_faces = mesh.faces.size();
   spdlog::info(
-      "mesh: Poisson on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm "
-      "({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, "
-      "{:.1f} s) -> {} faces",
+      "mesh: Poisson on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
+      "{} inside Poisson carved by masks, {} by the free space of {} depth maps ({:.1f} s); {} "
+      "inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, {:.1f} s) -> {} "
+      "faces",
       summary.poisson_points, summary.cap_points, summary.carved_samples, summary.carve_views,
-      summary.grid_points, options.grid_voxel_mm, summary.seconds_poisson, summary.raw_components,
+      summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
+      summary.freespace_carved_points, summary.freespace_views, summary.seconds_poisson,
+      summary.raw_components,
       summary.cavities_filled, summary.handles_cut, summary.cut_voxels, summary.seconds_topology,
       summary.raw_faces);
   MeshStats stats = AnalyseMesh(mesh);
@@ -579,6 +649,9 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"support_clips", s.support_clips},
           {"carve_views", s.carve_views},
           {"carved_samples", s.carved_samples},
+          {"freespace_views", s.freespace_views},
+          {"mask_carved_points", s.mask_carved_points},
+          {"freespace_carved_points", s.freespace_carved_points},
           {"grid_points", s.grid_points},
           {"dropped_voxels", s.dropped_voxels},
           {"cavities_filled", s.cavities_filled},

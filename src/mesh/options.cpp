@@ -17,6 +17,12 @@ void MeshOptions::Describe(Fields& f) {
   f("carve_min_views", carve_min_views,
     "space outside the hand masks of this many views is not hand (0: no carving)");
   f("carve_margin_mm", carve_margin_mm, "mask carving tolerance at the mask borders, mm");
+  f("freespace_min_views", freespace_min_views,
+    "space this many depth maps see through is not hand (0: no free-space carving)");
+  f("freespace_margin_mm", freespace_margin_mm,
+    "free-space carving: a point must be this far in front of a view's depth, mm");
+  f("freespace_depth_downsample", freespace_depth_downsample,
+    "depth maps are min-pooled by this factor when loaded for free-space carving (memory)");
 }
 
 void MeshOptions::Check() const {
@@ -34,6 +40,12 @@ void MeshOptions::Check() const {
   Require(min_points >= 100, "mesh.min_points", ">= 100");
   Require(carve_min_views >= 0 && carve_min_views <= 16, "mesh.carve_min_views", "in [0, 16]");
   Require(carve_margin_mm >= 0 && carve_margin_mm <= 20, "mesh.carve_margin_mm", "in [0, 20]");
+  Require(freespace_min_views >= 0 && freespace_min_views <= 16, "mesh.freespace_min_views",
+          "in [0, 16]");
+  Require(freespace_margin_mm >= 0 && freespace_margin_mm <= 20, "mesh.freespace_margin_mm",
+          "in [0, 20]");
+  Require(freespace_depth_downsample >= 1 && freespace_depth_downsample <= 8,
+          "mesh.freespace_depth_downsample", "in [1, 8]");
 }
 
 }  // namespace handrig

@@ -117,10 +117,15 @@ TEST(MeshBench, DISABLED_Workspace) {
     const auto png =
         ws / "segment/masks" / std::filesystem::path(image.name).replace_extension(".png");
     cv::Mat mask = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
-    if (mask.empty()) continue;
+    // The depth map for free-space carving, as the stage wrapper loads it.
+    const auto depth_path = ws / "dense/stereo/depth_maps" / (image.name + ".geometric.bin");
+    FloatMap depth;
+    if (std::filesystem::exists(depth_path))
+      depth = MinPoolDepth(ReadColmapMap(depth_path), MeshOptions{}.freespace_depth_downsample);
+    if (mask.empty() && depth.width == 0) continue;
     views.push_back({model.cameras.at(image.camera_id),
                      {image.cam_from_world_rotation, image.cam_from_world_translation},
-                     mask});
+                     mask, std::move(depth)});
   }
   const nlohmann::json segment = ReadJson(ws / "segment/segment.json");
   const PointCloud points = ReadPlyPointCloud(ws / "segment/hand_points.ply");

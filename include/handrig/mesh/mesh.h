@@ -8,6 +8,7 @@
 //   PointCloud points = ReadPlyPointCloud(WS / "segment/hand_points.ply");     // needs normals
 //   auto vis = ReadPointVisibility(WS / "segment/hand_points.ply.vis");        // or {}
 //   std::vector<Eigen::Vector3d> centres = ...;  // camera centres, world, indexed like vis
+//   std::vector<MeshView> views = ...;   // per view: hand mask and/or depth map (MinPoolDepth)
 //   std::optional<CutPlane> cut = ...;           // segment's wrist cut (SegmentResult::wrist_cut)
 //   MeshSummary summary;
 //   TriangleMesh mesh = ReconstructHandMesh({points, vis, centres, cut, metres_per_unit},
@@ -31,9 +32,13 @@
 //  5. CGAL Poisson reconstruction (implicit function on a refined Delaunay triangulation),
 //     divided by its median gradient along the sample normals (about a signed distance near the
 //     surface), sampled with the bound on a grid of grid_voxel_mm as max(Poisson, bound): the
-//     bound is > 0 below the support planes (the table), proximal to the wrist cut, and outside
-//     the mask hull where no sample lies within 2 sample spacings (where points were seen, they
-//     decide; the masks carve the unseen palm's bulge and webs between fingers);
+//     bound is > 0 below the support planes (the table), proximal to the wrist cut, and, where no
+//     sample lies within 2 sample spacings (where points were seen, they decide), outside the
+//     mask hull or in free space (mesh/free_space.h): in front of the depth map's surface (hand,
+//     table or backdrop) by more than freespace_margin_mm in at least freespace_min_views views,
+//     the hand's samples splatted into each map first so that no view carves behind them. The
+//     masks carve the unseen palm's bulge; the free space the webs between the fingers that the
+//     cameras saw the table through;
 //  6. topology on the grid (mesh/grid_topology.h): the largest inside component only, cavities
 //     filled, then the inside grown from its deepest voxel by simple voxels only, deepest first:
 //     what the growth cannot add without closing a loop is set outside, so every handle is cut
@@ -48,11 +53,18 @@
 // Known limits (measured on samples/hand24, see tests/mesh): where no camera saw the hand (the
 // palm facing the table) and the masks cannot bound it (between the palm and the table) the
 // surface is Poisson's guess, flat on the table: ~1 mm mean / 5.4 mm p95 error with exact points.
-// On real MVS clouds the surface mesher's 10-33 handles were almost all in unseen space (no hand
-// point within 3 mm): Poisson's guess under and between the fingers near the table, where fewer
-// than carve_min_views masks see the gap; step 6 cuts them, it does not remove that excess
-// volume (the accuracy there is still Poisson's guess). Handles are always cut, never filled: a
-// pinhole through a thin sheet becomes a slit to the sheet's edge rather than a filled hole.
+// Free space does not help there either: on the bench's spread25 capture (MVS cloud), of the
+// mesh vertices more than 3 mm from the GT 89 % are seen in front of them by no view (the views'
+// depth there is 10-60 mm nearer: the hand's own top) and ~60 % lie within 4 mm of the table:
+// space no camera saw, under the fingers and the palm. Free-space carving removes the webs the
+// views saw through (tests/mesh/free_space_test: two fingers 5 mm apart on a table), not that
+// curtain; within freespace_margin_mm of the table a thin film of web is left (nothing proves it
+// empty). Measured (k = 2, 1 mm): spread25 mean 2.047 -> 2.054 mm, F@1 0.531 -> 0.530, handles
+// cut 39 -> 60, middle-ring apart (eval) 0.88 -> 0.93; hand24 mean 2.185 -> 2.177 mm, F@1 0.500 -> 0.497, ring-pinky apart 0.93 ->
+// 0.95: no measurable accuracy change (on hand24 the free space carves 6 k grid points more than
+// the masks alone, 323.6 k against 317.6 k).
+// Handles are always cut, never filled: a pinhole through a thin sheet becomes a slit to the
+// sheet's edge rather than a filled hole.
 // Where fingers really touch (a loop in GT too) the loop is cut all the same, at its weakest
 // cross-section, which need not be the contact.
 // method visibility (Delaunay + s-t graph cut with lines of sight) is not implemented yet: it
@@ -70,6 +82,7 @@
 
 #include "handrig/core/options.h"
 #include "handrig/geometry/camera.h"
+#include "handrig/io/depth_map.h"
 #include "handrig/io/ply.h"
 
 namespace handrig {
@@ -95,17 +108,33 @@ struct MeshOptions {
   // carve_min_views views (by more than carve_margin_mm) is not hand. 0 views: no carving.
   int carve_min_views = 4;     // 1 = the strict visual hull; k tolerates k-1 bad masks per point
   double carve_margin_mm = 1;  // tolerance of the mask borders, mm
+  // Free-space carving (needs MeshView::depth): space that at least freespace_min_views depth
+  // maps see through (in front of their surface by more than freespace_margin_mm) is not hand.
+  int freespace_min_views = 2;       // 0: no free-space carving
+  double freespace_margin_mm = 1;    // along the view's z; ~3x the MVS depth noise
+  int freespace_depth_downsample = 2;  // the stage wrapper min-pools the depth maps by this
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
 };
 
-// One view of the dense workspace with its hand mask, for carving.
+// One view of the dense workspace with its hand mask and depth map, for carving.
 struct MeshView {
   Camera camera;           // undistorted camera of the dense workspace (geometry/camera.h)
   Rigid3d cam_from_world;  // world = the points' frame
-  cv::Mat mask;            // CV_8UC1 of the camera's size, 255 hand / 0 not (segment/masks)
+  cv::Mat mask;            // CV_8UC1 of the camera's size, 255 hand / 0 not (segment/masks);
+                           // empty: this view does not carve by mask
+  // z-depth along the camera's axis, model units, of every surface the view saw (hand, table,
+  // backdrop: dense/stereo/depth_maps/*.geometric.bin), <= 0 where unknown. Any size: pixel
+  // (x, y) of the camera is (x, y) * depth size / camera size in the map. Empty (width 0): this
+  // view does not carve by free space.
+  FloatMap depth = {};
 };
+
+// The depth map downsampled by `factor` (>= 1) keeping the nearest valid depth of each
+// factor x factor block (<= 0 when none is valid): free space shrinks, never grows. The output
+// is ceil(width / factor) x ceil(height / factor).
+FloatMap MinPoolDepth(const FloatMap& depth, int factor);
 
 // n . x = offset with unit n pointing into the kept part (the hand).
 struct CutPlane {
@@ -148,6 +177,9 @@ struct MeshSummary {
   int support_clips = 0;      // support planes bounding the surface
   int carve_views = 0;        // views whose mask bounds the surface (non-empty masks)
   size_t carved_samples = 0;  // samples outside the mask hull, dropped
+  int freespace_views = 0;    // views whose depth map bounds the surface (some valid depth)
+  size_t mask_carved_points = 0;       // grid points inside Poisson set outside by the masks
+  size_t freespace_carved_points = 0;  // ... by the free space (the larger of the two decides)
   size_t grid_points = 0;     // points of the sampled implicit function
   int raw_components = 0;     // 6-components of the grid's inside set (1 kept)
   size_t dropped_voxels = 0;  // inside voxels of the others
