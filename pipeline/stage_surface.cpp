@@ -139,24 +139,55 @@ StageResult RunSegmentStage(StageContext& ctx) {
   return result;
 }
 
+namespace {
+
+// The hand mask of a view (segment/masks), or an empty Mat when there is none.
+cv::Mat ReadHandMask(const StageContext& ctx, const std::string& image_name) {
+  const auto png =
+      ctx.In("segment/masks") / std::filesystem::path(image_name).replace_extension(".png");
+  if (!std::filesystem::exists(png)) return {};
+  cv::Mat mask = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
+  if (mask.empty())
+    throw Error("cannot read the hand mask " + png.string(), "OpenCV could not decode it",
+                "re-run the segment stage");
+  return mask;
+}
+
+// The geometric (consistency-filtered) depth map of a view, min-pooled by `downsample` for
+// free-space carving; empty when there is none (the noisier photometric maps are not used: one
+// wrong far depth carves hand away).
+FloatMap ReadCarvingDepth(const StageContext& ctx, const std::string& image_name,
+                          int downsample) {
+  const auto path = ctx.In("dense/stereo/depth_maps") / (image_name + ".geometric.bin");
+  if (!std::filesystem::exists(path)) return {};
+  return MinPoolDepth(ReadColmapMap(path), downsample);
+}
+
+}  // namespace
+
 StageResult RunMeshStage(StageContext& ctx) {
+  const MeshOptions& options = ctx.config->mesh;
   const SparseModel model = ReadSparseModel(ctx.In("dense/sparse"));
+  const std::vector<const Image*> images = ImagesInFileOrder(model);
   std::vector<Eigen::Vector3d> centres;
-  std::vector<MeshView> views;
-  for (const Image* image : ImagesInFileOrder(model)) {
-    centres.push_back(image->CameraCenter());
-    // The segment stage's hand masks, for carving (a view without a mask does not carve).
-    const auto png =
-        ctx.In("segment/masks") / std::filesystem::path(image->name).replace_extension(".png");
-    if (!std::filesystem::exists(png)) continue;
-    cv::Mat mask = cv::imread(png.string(), cv::IMREAD_GRAYSCALE);
-    if (mask.empty())
-      throw Error("cannot read the hand mask " + png.string(), "OpenCV could not decode it",
-                  "re-run the segment stage");
-    views.push_back({model.cameras.at(image->camera_id),
-                     {image->cam_from_world_rotation, image->cam_from_world_translation},
-                     std::move(mask)});
-  }
+  for (const Image* image : images) centres.push_back(image->CameraCenter());
+  // Per view the segment stage's hand mask and the MVS depth map, for carving (a view without
+  // them does not carve). The depth maps are in the points' frame (dense/sparse).
+  std::vector<MeshView> views(images.size());
+  std::vector<char> used(images.size(), 0);
+  ParallelFor(0, static_cast<int>(images.size()), [&](int i) {
+    const Image& image = *images[i];
+    MeshView& v = views[i];
+    v.camera = model.cameras.at(image.camera_id);
+    v.cam_from_world = {image.cam_from_world_rotation, image.cam_from_world_translation};
+    if (options.carve_min_views > 0) v.mask = ReadHandMask(ctx, image.name);
+    if (options.freespace_min_views > 0)
+      v.depth = ReadCarvingDepth(ctx, image.name, options.freespace_depth_downsample);
+    used[i] = !v.mask.empty() || v.depth.width > 0;
+  });
+  std::vector<MeshView> carving_views;
+  for (size_t i = 0; i < views.size(); ++i)
+    if (used[i]) carving_views.push_back(std::move(views[i]));
   const nlohmann::json segment = ReadJson(ctx.In("segment/segment.json"));
   const PointCloud points = ReadPlyPointCloud(ctx.In("segment/hand_points.ply"));
   const auto visibility = ReadPointVisibility(ctx.In("segment/hand_points.ply.vis"));
@@ -167,10 +198,10 @@ StageResult RunMeshStage(StageContext& ctx) {
   input.metres_per_unit = segment.at("metres_per_unit").get<double>();
   for (const auto& plane : segment.at("planes"))
     input.support_planes.push_back(CutPlaneFromJson(plane));
-  input.views = std::move(views);
+  input.views = std::move(carving_views);
 
   MeshSummary summary;
-  const TriangleMesh mesh = ReconstructHandMesh(input, ctx.config->mesh, &summary);
+  const TriangleMesh mesh = ReconstructHandMesh(input, options, &summary);
   WritePlyMesh(ctx.Out("mesh/hand.ply"), mesh);
 
   StageResult result;
