@@ -188,6 +188,172 @@ double RotationAngleDeg(const Eigen::Matrix3d& rotation) {
   return std::acos(c) * kRadToDeg;
 }
 
+namespace {
+
+// The (up to four) poses of a homography between normalised coordinates (OpenCV's decomposition,
+// Malis & Vargas), each with its cheirality-consistent Sampson inliers.
+std::vector<PoseHypothesis> PosesFromHomography(const Eigen::Matrix3d& h, const Correspondences& c,
+                                                double max_sampson_sq) {
+  cv::Mat hm(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int col = 0; col < 3; ++col) hm.at<double>(r, col) = h(r, col);
+  std::vector<cv::Mat> rotations, translations, normals;
+  cv::decomposeHomographyMat(hm, cv::Mat::eye(3, 3, CV_64F), rotations, translations, normals);
+  std::vector<PoseHypothesis> poses;
+  for (size_t k = 0; k < rotations.size(); ++k) {
+    Eigen::Matrix3d r;
+    Eigen::Vector3d t;
+    for (int i = 0; i < 3; ++i) {
+      t(i) = translations[k].at<double>(i);
+      for (int j = 0; j < 3; ++j) r(i, j) = rotations[k].at<double>(i, j);
+    }
+    if (t.norm() < 1e-9) continue;  // a pure rotation: no epipolar geometry to score
+    t.normalize();
+    poses.push_back({r, t, CheiralInliers(c, r, t, max_sampson_sq)});
+  }
+  return poses;
+}
+
+// Homographies (normalised coordinates) of the dominant planes: RANSAC, then RANSAC again on the
+// matches the planes found so far leave out (table, backdrop, a shifted copy of a texture).
+std::vector<Eigen::Matrix3d> DominantHomographies(const Correspondences& c, double threshold,
+                                                  int max_planes) {
+  constexpr int kMinPlaneMatches = 15;
+  std::vector<int> rest(c.x1.size());
+  std::iota(rest.begin(), rest.end(), 0);
+  std::vector<Eigen::Matrix3d> out;
+  while (static_cast<int>(out.size()) < max_planes &&
+         static_cast<int>(rest.size()) >= kMinPlaneMatches) {
+    std::vector<cv::Point2d> p1, p2;
+    for (int i : rest) {
+      p1.emplace_back(c.x1[i].x(), c.x1[i].y());
+      p2.emplace_back(c.x2[i].x(), c.x2[i].y());
+    }
+    cv::Mat mask;
+    const cv::Mat h = cv::findHomography(p1, p2, cv::RANSAC, threshold, mask, 2000, 0.999);
+    if (h.empty() || cv::countNonZero(mask) < kMinPlaneMatches) break;
+    Eigen::Matrix3d m;
+    for (int r = 0; r < 3; ++r)
+      for (int col = 0; col < 3; ++col) m(r, col) = h.at<double>(r, col);
+    out.push_back(m);
+    std::vector<int> left;
+    for (size_t k = 0; k < rest.size(); ++k)
+      if (!mask.at<uchar>(static_cast<int>(k))) left.push_back(rest[k]);
+    rest = std::move(left);
+  }
+  return out;
+}
+
+// The correspondences that none of `poses` counts as an inlier.
+Correspondences Unexplained(const Correspondences& c, const std::vector<PoseHypothesis>& poses) {
+  std::vector<char> explained(c.x1.size(), 0);
+  for (const PoseHypothesis& p : poses)
+    for (int i : p.inliers) explained[i] = 1;
+  Correspondences rest;
+  for (size_t i = 0; i < c.x1.size(); ++i)
+    if (!explained[i]) {
+      rest.x1.push_back(c.x1[i]);
+      rest.x2.push_back(c.x2[i]);
+      rest.matches.push_back(c.matches[i]);
+    }
+  return rest;
+}
+
+// Every pose hypothesis of a pair: the decompositions of the five-point RANSAC's essential
+// matrices, of COLMAP's E and F (with the focal priors), and of the homographies of the dominant
+// planes (COLMAP's H and our own; a plane's homography has the true pose among its
+// decompositions, while a near-planar scene's E is ill-conditioned).
+std::vector<PoseHypothesis> PoseHypotheses(const DbTwoViewGeometry& geometry, const Camera& camera1,
+                                           const Camera& camera2, const Correspondences& c,
+                                           double focal, const RelativePoseOptions& options) {
+  const double threshold = options.max_sampson_error_px / focal;
+  const double max_sampson_sq = threshold * threshold;
+  std::vector<Eigen::Matrix3d> essentials = FivePointEssentials(c, threshold);
+  if (geometry.E.norm() > 0) essentials.push_back(geometry.E);
+  if (geometry.F.norm() > 0)
+    essentials.push_back(Intrinsics(camera2).transpose() * geometry.F * Intrinsics(camera1));
+  std::vector<PoseHypothesis> hypotheses;
+  for (const Eigen::Matrix3d& e : essentials)
+    hypotheses.push_back(DecomposeEssential(e, c, max_sampson_sq));
+  std::vector<Eigen::Matrix3d> homographies = DominantHomographies(c, 2 * threshold, 2);
+  if (geometry.H.norm() > 0)
+    homographies.push_back(Intrinsics(camera2).inverse() * geometry.H * Intrinsics(camera1));
+  for (const Eigen::Matrix3d& h : homographies)
+    for (PoseHypothesis& p : PosesFromHomography(h, c, max_sampson_sq))
+      hypotheses.push_back(std::move(p));
+  return hypotheses;
+}
+
+// Refines a hypothesis on its inliers' Sampson error and recounts its inliers.
+void Refine(const Correspondences& c, double focal, const RelativePoseOptions& options,
+            PoseHypothesis* h) {
+  if (!options.refine) return;
+  RefinePose(c, h->inliers, focal, options.max_sampson_error_px, h);
+  h->inliers = CheiralInliers(c, h->rotation, h->translation,
+                              std::pow(options.max_sampson_error_px / focal, 2));
+}
+
+bool SameRotation(const PoseHypothesis& a, const PoseHypothesis& b, double tolerance_deg) {
+  return RotationAngleDeg(a.rotation.transpose() * b.rotation) < tolerance_deg;
+}
+
+// The refined poses of a pair, most inliers first, with pairwise different rotations: the best one
+// and up to max_alternatives others with enough support. Among the hypotheses, most inliers first,
+// each one not near a pose already kept is refined and kept; then a five-point RANSAC on the
+// matches no kept pose explains adds poses that only a minority of the matches support.
+std::vector<PoseHypothesis> DistinctPoses(std::vector<PoseHypothesis> hypotheses,
+                                          const Correspondences& c, double focal,
+                                          const RelativePoseOptions& options) {
+  std::stable_sort(hypotheses.begin(), hypotheses.end(),
+                   [](auto& a, auto& b) { return a.inliers.size() > b.inliers.size(); });
+  const size_t wanted = 1 + options.max_alternatives;
+  std::vector<PoseHypothesis> kept;
+  const auto keep = [&](PoseHypothesis h) {
+    if (static_cast<int>(h.inliers.size()) < options.min_inliers) return;
+    for (const PoseHypothesis& k : kept)
+      if (SameRotation(k, h, options.min_alternative_deg)) return;
+    Refine(c, focal, options, &h);
+    if (static_cast<int>(h.inliers.size()) < options.min_inliers) return;
+    for (const PoseHypothesis& k : kept)
+      if (SameRotation(k, h, options.min_alternative_deg)) return;
+    kept.push_back(std::move(h));
+  };
+  for (PoseHypothesis& h : hypotheses) {
+    if (kept.size() >= wanted) break;
+    keep(std::move(h));
+  }
+  constexpr size_t kMinSeed = 10;  // unexplained correspondences worth a RANSAC
+  while (!kept.empty() && kept.size() < wanted) {
+    const Correspondences rest = Unexplained(c, kept);
+    if (rest.x1.size() < kMinSeed) break;
+    std::vector<PoseHypothesis> seeds;
+    for (const Eigen::Matrix3d& e : FivePointEssentials(rest, options.max_sampson_error_px / focal))
+      seeds.push_back(DecomposeEssential(
+          e, c, std::pow(options.max_sampson_error_px / focal, 2)));  // scored on all matches
+    const size_t before = kept.size();
+    for (PoseHypothesis& h : seeds) keep(std::move(h));
+    if (kept.size() == before) break;
+  }
+  std::stable_sort(kept.begin(), kept.end(),
+                   [](auto& a, auto& b) { return a.inliers.size() > b.inliers.size(); });
+  if (!kept.empty()) {
+    const double min_support = options.min_alternative_support * kept.front().inliers.size();
+    kept.erase(std::remove_if(kept.begin() + 1, kept.end(),
+                              [&](auto& h) { return h.inliers.size() < min_support; }),
+               kept.end());
+    if (kept.size() > wanted) kept.resize(wanted);
+  }
+  return kept;
+}
+
+RelativePose ToRelativePose(const PoseHypothesis& h, const Correspondences& c) {
+  RelativePose pose{h.rotation, h.translation, {}};
+  for (int i : h.inliers) pose.inliers.push_back(c.matches[i]);
+  return pose;
+}
+
+}  // namespace
+
 bool EstimateRelativePose(const DbTwoViewGeometry& geometry, const Camera& camera1,
                           const Camera& camera2, const std::vector<Eigen::Vector2d>& keypoints1,
                           const std::vector<Eigen::Vector2d>& keypoints2,
@@ -201,30 +367,18 @@ bool EstimateRelativePose(const DbTwoViewGeometry& geometry, const Camera& camer
   }
   if (static_cast<int>(c.matches.size()) < options.min_inliers) return false;
   const double focal = 0.5 * (FocalLengthX(camera1) + FocalLengthX(camera2));
-  const double max_sampson_sq = std::pow(options.max_sampson_error_px / focal, 2);
-
-  std::vector<Eigen::Matrix3d> candidates =
-      FivePointEssentials(c, options.max_sampson_error_px / focal);
-  if (geometry.E.norm() > 0) candidates.push_back(geometry.E);
-  if (geometry.F.norm() > 0)
-    candidates.push_back(Intrinsics(camera2).transpose() * geometry.F * Intrinsics(camera1));
-  PoseHypothesis best{Eigen::Matrix3d::Identity(), Eigen::Vector3d::UnitX(), {}};
-  for (const Eigen::Matrix3d& e : candidates) {
-    PoseHypothesis h = DecomposeEssential(e, c, max_sampson_sq);
-    if (h.inliers.size() > best.inliers.size()) best = std::move(h);
-  }
-  if (static_cast<int>(best.inliers.size()) < options.min_inliers) return false;
-  if (options.refine) {
-    RefinePose(c, best.inliers, focal, options.max_sampson_error_px, &best);
-    best.inliers = CheiralInliers(c, best.rotation, best.translation, max_sampson_sq);
-    if (static_cast<int>(best.inliers.size()) < options.min_inliers) return false;
-  }
+  const std::vector<PoseHypothesis> poses = DistinctPoses(
+      PoseHypotheses(geometry, camera1, camera2, c, focal, options), c, focal, options);
+  if (poses.empty()) return false;
   pair->image_id1 = geometry.image_id1;
   pair->image_id2 = geometry.image_id2;
+  const RelativePose best = ToRelativePose(poses.front(), c);
   pair->rotation = best.rotation;
-  pair->direction = best.translation;
-  pair->inliers.clear();
-  for (int i : best.inliers) pair->inliers.push_back(c.matches[i]);
+  pair->direction = best.direction;
+  pair->inliers = best.inliers;
+  pair->alternatives.clear();
+  for (size_t k = 1; k < poses.size(); ++k)
+    pair->alternatives.push_back(ToRelativePose(poses[k], c));
   pair->valid = true;
   return true;
 }
@@ -249,6 +403,65 @@ ViewGraph BuildViewGraph(const MatchDatabase& db, const RelativePoseOptions& opt
   for (size_t i = 0; i < pairs.size(); ++i)
     if (ok[i]) graph.pairs.push_back(std::move(pairs[i]));
   return graph;
+}
+
+int ChooseAlternativesByLoops(ViewGraph* graph, double max_loop_error_deg, int passes) {
+  std::map<uint32_t, std::map<uint32_t, int>> adjacent;  // image -> neighbour -> edge
+  for (int e = 0; e < static_cast<int>(graph->pairs.size()); ++e) {
+    const ImagePair& p = graph->pairs[e];
+    if (!p.valid) continue;
+    adjacent[p.image_id1][p.image_id2] = e;
+    adjacent[p.image_id2][p.image_id1] = e;
+  }
+  std::vector<int> choice(graph->pairs.size(), 0);  // 0: the best pose, k: alternative k - 1
+  const auto rotation_of = [&](int e, int k) -> const Eigen::Matrix3d& {
+    const ImagePair& p = graph->pairs[e];
+    return k == 0 ? p.rotation : p.alternatives[k - 1].rotation;
+  };
+  // cam_b_from_cam_a along the edge between a and b, with the edge's current choice.
+  const auto relative = [&](uint32_t a, uint32_t b) -> Eigen::Matrix3d {
+    const int e = adjacent.at(a).at(b);
+    const Eigen::Matrix3d& r = rotation_of(e, choice[e]);
+    return graph->pairs[e].image_id1 == a ? r : r.transpose();
+  };
+  // Triangles through edge e (pose k, a -> b) that close, with the other edges' current choices.
+  const auto closed_triangles = [&](int e, int k) {
+    const ImagePair& p = graph->pairs[e];
+    const uint32_t a = p.image_id1, b = p.image_id2;
+    const Eigen::Matrix3d& ab = rotation_of(e, k);
+    int closed = 0;
+    for (const auto& [c, unused] : adjacent.at(b)) {
+      if (c == a || !adjacent.at(a).count(c)) continue;
+      closed += RotationAngleDeg(relative(c, a) * relative(b, c) * ab) <= max_loop_error_deg;
+    }
+    return closed;
+  };
+  for (int pass = 0; pass < passes; ++pass) {
+    bool changed = false;
+    for (int e = 0; e < static_cast<int>(graph->pairs.size()); ++e) {
+      const ImagePair& p = graph->pairs[e];
+      if (!p.valid || p.alternatives.empty()) continue;
+      int best = choice[e], best_closed = closed_triangles(e, choice[e]);
+      for (int k = 0; k <= static_cast<int>(p.alternatives.size()); ++k) {
+        if (k == choice[e]) continue;
+        const int closed = closed_triangles(e, k);
+        if (closed > best_closed) best = k, best_closed = closed;
+      }
+      if (best != choice[e]) choice[e] = best, changed = true;
+    }
+    if (!changed) break;
+  }
+  int switched = 0;
+  for (size_t e = 0; e < graph->pairs.size(); ++e) {
+    if (choice[e] == 0) continue;
+    ImagePair& p = graph->pairs[e];
+    RelativePose& alternative = p.alternatives[choice[e] - 1];
+    std::swap(p.rotation, alternative.rotation);
+    std::swap(p.direction, alternative.direction);
+    std::swap(p.inliers, alternative.inliers);
+    ++switched;
+  }
+  return switched;
 }
 
 int FilterByTriangleLoops(ViewGraph* graph, double max_loop_error_deg) {

@@ -85,7 +85,7 @@ TEST(RotationAveraging, ResultFilterFlagsTheOutlierEdges) {
   int far_outliers = 0;  // a random "outlier" can land within 5 degrees of the truth
   for (const RelativeRotation& e : g.edges) {
     graph.pairs.push_back(
-        {e.image_id1, e.image_id2, e.rotation, Eigen::Vector3d::UnitX(), {}, true});
+        {e.image_id1, e.image_id2, e.rotation, Eigen::Vector3d::UnitX(), {}, true, {}});
     far_outliers += RotationAngleDeg(e.rotation.transpose() * g.truth.at(e.image_id2) *
                                      g.truth.at(e.image_id1).transpose()) > 5.1;
   }
@@ -100,7 +100,7 @@ TEST(RotationAveraging, TriangleLoopsRejectOutliersOnly) {
   std::vector<bool> is_outlier;
   for (const RelativeRotation& e : g.edges) {
     graph.pairs.push_back(
-        {e.image_id1, e.image_id2, e.rotation, Eigen::Vector3d::UnitX(), {}, true});
+        {e.image_id1, e.image_id2, e.rotation, Eigen::Vector3d::UnitX(), {}, true, {}});
     is_outlier.push_back(RotationAngleDeg(e.rotation.transpose() * g.truth.at(e.image_id2) *
                                           g.truth.at(e.image_id1).transpose()) > 1);
   }

@@ -4,6 +4,14 @@
 // uncalibrated or planar, from its fundamental matrix and the focal priors (E = K2^T F K1); the
 // decomposition is chosen by cheirality over the inlier matches and refined on their Sampson error.
 //
+// Repeated texture (a newspaper's text blocks, a tiled cloth) makes COLMAP match many features
+// to the wrong copy of the pattern. Those matches move like a second, shifted plane; the true
+// plane's matches and the shifted ones share one fundamental matrix, so COLMAP's verification keeps
+// both groups, and the pose with the most inliers (table + shifted copy) can be a wrong one that
+// beats the true pose (table + the few non-planar matches). Each pair therefore keeps its other
+// well-supported poses as alternatives, and the loops of the graph choose among them
+// (ChooseAlternativesByLoops).
+//
 // Frames: cam2_from_cam1 maps camera-1 coordinates to camera-2 coordinates, x2 = R x1 + t, with
 // |t| = 1 (the scale of a pair is unknown). Global rotations are cam_from_world (as COLMAP).
 #include <Eigen/Core>
@@ -15,6 +23,13 @@
 
 namespace handrig {
 
+struct RelativePose {
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam2_from_cam1
+  Eigen::Vector3d direction = Eigen::Vector3d::UnitX();    // cam2_from_cam1 translation, unit
+  // Inlier matches (keypoint in image 1, keypoint in image 2) that are in front of both cameras.
+  std::vector<std::pair<uint32_t, uint32_t>> inliers;
+};
+
 struct ImagePair {
   uint32_t image_id1 = 0, image_id2 = 0;
   Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();  // cam2_from_cam1
@@ -22,6 +37,9 @@ struct ImagePair {
   // Inlier matches (keypoint in image 1, keypoint in image 2) that are in front of both cameras.
   std::vector<std::pair<uint32_t, uint32_t>> inliers;
   bool valid = true;  // false once a filter rejected the pair
+  // Other poses with at least min_inliers inliers whose rotation differs from `rotation` by more
+  // than RelativePoseOptions::min_alternative_deg (at most max_alternatives, most inliers first).
+  std::vector<RelativePose> alternatives;
 };
 
 struct ViewGraph {
@@ -33,6 +51,10 @@ struct RelativePoseOptions {
   int min_inliers = 30;             // pairs with fewer cheirality-consistent inliers are dropped
   double max_sampson_error_px = 1;  // inlier threshold on the Sampson distance, pixels
   bool refine = true;               // refine (R, t) on the inliers' Sampson error (Ceres)
+  int max_alternatives = 2;         // other poses kept per pair (0: only the best)
+  double min_alternative_deg = 3;   // an alternative's rotation differs at least this much
+  // An alternative needs at least this fraction of the best pose's inliers.
+  double min_alternative_support = 0.3;
 };
 
 // Relative pose of one database pair from E or F; false when no decomposition has min_inliers
@@ -45,6 +67,13 @@ bool EstimateRelativePose(const DbTwoViewGeometry& geometry, const Camera& camer
 
 // The view graph of every database pair whose relative pose could be estimated.
 ViewGraph BuildViewGraph(const MatchDatabase& db, const RelativePoseOptions& options, int threads);
+
+// Picks, for each pair with alternatives, the pose (best or alternative) that closes the most
+// triangle loops (within max_loop_error_deg) with the poses currently chosen for the other two
+// edges; repeated until no choice changes (at most `passes` times). The chosen pose becomes the
+// pair's rotation, direction and inliers, the others its alternatives. Returns how many pairs
+// ended with a different pose than their best one.
+int ChooseAlternativesByLoops(ViewGraph* graph, double max_loop_error_deg, int passes = 5);
 
 // Loop consistency on triangles: an edge that lies in at least one triangle of valid edges but in
 // no triangle whose composed rotation R_ki R_jk R_ij is within max_loop_error_deg of the identity
