@@ -21,6 +21,8 @@ void GlobalMapperOptions::Describe(Fields& f) {
   f("global_max_epipolar_error_px", max_epipolar_error_px, "global: Sampson inlier threshold, px");
   f("global_max_loop_error_deg", max_loop_error_deg,
     "global: triangle-loop rotation tolerance, deg");
+  f("global_max_alternative_poses", max_alternative_poses,
+    "global: other poses a pair keeps for the loops to choose (repeated texture)");
   f("global_max_rotation_error_deg", max_rotation_error_deg,
     "global: pair vs averaged rotation tolerance, deg");
   f("global_positioning_tracks_per_image", positioning_tracks_per_image,
@@ -50,6 +52,8 @@ void GlobalMapperOptions::Check() const {
   Require(max_epipolar_error_px > 0, "sfm.global_max_epipolar_error_px", "> 0");
   Require(max_loop_error_deg > 0 && max_loop_error_deg < 90, "sfm.global_max_loop_error_deg",
           "in (0, 90)");
+  Require(max_alternative_poses >= 0 && max_alternative_poses <= 5,
+          "sfm.global_max_alternative_poses", "in [0, 5]");
   Require(max_rotation_error_deg > 0 && max_rotation_error_deg < 90,
           "sfm.global_max_rotation_error_deg", "in (0, 90)");
   Require(positioning_tracks_per_image >= 10, "sfm.global_positioning_tracks_per_image", ">= 10");
@@ -163,8 +167,53 @@ void DropWeakImages(int min_points, const TriangulationOptions& tri, Reconstruct
   FilterPoints(tri, recon);
 }
 
-void RefineReconstruction(const std::vector<Track>& tracks, const GlobalMapperOptions& options,
-                          bool refine_principal_point, int threads, Reconstruction* recon) {
+// Registered images whose rotation moved more than max_deg away from its averaged global rotation
+// in the adjustment: a weakly connected image that the positioning put in the wrong place (its
+// points then come from wrong matches, e.g. of a repeated texture) and that the adjustment turned
+// to fit them.
+std::vector<uint32_t> DriftedImages(const Reconstruction& recon,
+                                    const std::map<uint32_t, Eigen::Matrix3d>& rotations,
+                                    double max_deg) {
+  std::vector<uint32_t> drifted;
+  for (const auto& [id, pose] : recon.poses)
+    if (RotationAngleDeg(rotations.at(id).transpose() * pose.rotation.toRotationMatrix()) > max_deg)
+      drifted.push_back(id);
+  return drifted;
+}
+
+// Unregisters the drifted images, then places each again with its averaged rotation and the
+// centre most of its correspondences with the others' points agree on. Returns how many were
+// placed again.
+int RelocaliseDriftedImages(const std::vector<Track>& tracks,
+                            const std::map<uint32_t, Eigen::Matrix3d>& rotations,
+                            const GlobalMapperOptions& options, const TriangulationOptions& tri,
+                            Reconstruction* recon, std::vector<uint32_t>* drifted) {
+  // The positioning starts from the averaged rotations and the adjustment holds one pose fixed,
+  // so the adjusted model keeps the averaged rotations' frame.
+  *drifted = DriftedImages(*recon, rotations, options.max_rotation_error_deg);
+  if (drifted->empty()) return 0;
+  for (uint32_t id : *drifted) recon->poses.erase(id);
+  FilterPoints(tri, recon);
+  LocalisationOptions loc;
+  loc.max_reprojection_px = options.max_reprojection_error_px;
+  loc.min_inliers = options.min_image_points;
+  loc.seed = static_cast<unsigned>(options.seed);
+  int placed = 0;
+  for (uint32_t id : *drifted) {
+    const int inliers = LocaliseWithKnownRotation(tracks, id, rotations.at(id), loc, recon);
+    spdlog::debug(
+        "global mapper: image {} drifted from its averaged rotation: {} with {} "
+        "agreeing points",
+        id, recon->poses.count(id) ? "placed again" : "left unregistered", inliers);
+    placed += recon->poses.count(id) ? 1 : 0;
+  }
+  return placed;
+}
+
+void RefineReconstruction(const std::vector<Track>& tracks,
+                          const std::map<uint32_t, Eigen::Matrix3d>& rotations,
+                          const GlobalMapperOptions& options, bool refine_principal_point,
+                          int threads, Reconstruction* recon, GlobalMapperSummary* summary) {
   BundleAdjustmentOptions fixed;
   fixed.refine_focal = fixed.refine_distortion = fixed.refine_principal_point = false;
   fixed.max_iterations = options.ba_max_iterations;
@@ -184,8 +233,17 @@ void RefineReconstruction(const std::vector<Track>& tracks, const GlobalMapperOp
     LogStep("adjusted (intrinsics fixed)", *recon);
   }
   DropWeakImages(options.min_image_points, loose, recon);
+  std::vector<uint32_t> drifted;
+  summary->relocalised_images =
+      RelocaliseDriftedImages(tracks, rotations, options, loose, recon, &drifted);
+  summary->drifted_images = static_cast<int>(drifted.size());
   TriangulateTracks(tracks, tri, recon);
   LogStep("re-triangulated", *recon);
+  if (!drifted.empty()) {
+    BundleAdjust(fixed, recon);
+    FilterPoints(tri, recon);
+    LogStep("adjusted with the relocalised images", *recon);
+  }
 
   BundleAdjustmentOptions full = fixed;
   full.refine_focal = full.refine_distortion = options.refine_intrinsics;
@@ -252,8 +310,12 @@ GlobalMapperResult RunGlobalMapper(const MatchDatabase& database,
   RelativePoseOptions rel;
   rel.min_inliers = options.min_pair_inliers;
   rel.max_sampson_error_px = options.max_epipolar_error_px;
+  rel.max_alternatives = options.max_alternative_poses;
   ViewGraph graph = BuildViewGraph(database, rel, threads);
   s.view_graph_pairs = static_cast<int>(graph.pairs.size());
+  s.ambiguous_pairs = static_cast<int>(std::count_if(
+      graph.pairs.begin(), graph.pairs.end(), [](auto& p) { return !p.alternatives.empty(); }));
+  s.switched_pairs = ChooseAlternativesByLoops(&graph, options.max_loop_error_deg);
   s.loop_rejected_pairs = FilterByTriangleLoops(&graph, options.max_loop_error_deg);
   KeepLargestComponent(&graph);
   if (graph.NumValid() == 0)
@@ -275,8 +337,10 @@ GlobalMapperResult RunGlobalMapper(const MatchDatabase& database,
   s.component_images = static_cast<int>(rotations.size());
   s.seconds_rotations = SecondsSince(start);
   spdlog::debug(
-      "global mapper: {} pairs with a pose, {} loop-rejected, {} rotation-rejected, {} images",
-      s.view_graph_pairs, s.loop_rejected_pairs, s.rotation_rejected_pairs, s.component_images);
+      "global mapper: {} pairs with a pose ({} ambiguous, {} switched by loops), {} loop-rejected, "
+      "{} rotation-rejected, {} images",
+      s.view_graph_pairs, s.ambiguous_pairs, s.switched_pairs, s.loop_rejected_pairs,
+      s.rotation_rejected_pairs, s.component_images);
 
   start = Clock::now();
   TrackStats track_stats;
@@ -298,7 +362,7 @@ GlobalMapperResult RunGlobalMapper(const MatchDatabase& database,
   s.seconds_positioning = SecondsSince(start);
 
   start = Clock::now();
-  RefineReconstruction(tracks, options, refine_principal_point, threads, &recon);
+  RefineReconstruction(tracks, rotations, options, refine_principal_point, threads, &recon, &s);
   NormalizeScale(&recon);
   s.seconds_refinement = SecondsSince(start);
 

@@ -4,9 +4,11 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <Eigen/LU>
 #include <Eigen/SVD>
 #include <algorithm>
 #include <cmath>
+#include <random>
 
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
@@ -336,6 +338,101 @@ int FilterPoints(const TriangulationOptions& options, Reconstruction* recon) {
   }
   recon->points = std::move(kept);
   return removed;
+}
+
+namespace {
+
+struct RayConstraint {
+  Eigen::Matrix3d projector;  // I - d d^T, d the keypoint's unit ray in the world frame
+  Eigen::Vector3d xyz;        // the point
+  TrackObservation observation;
+};
+
+// The 2D-3D correspondences of an unregistered image: for each point, its track's keypoint in the
+// image (if any).
+std::vector<RayConstraint> RayConstraints(const std::vector<Track>& tracks, uint32_t image_id,
+                                          const Eigen::Matrix3d& rotation,
+                                          const Reconstruction& recon) {
+  std::map<std::pair<uint32_t, uint32_t>, size_t> track_of;  // (image, keypoint) -> track
+  for (size_t t = 0; t < tracks.size(); ++t)
+    for (const TrackObservation& o : tracks[t]) track_of[{o.image_id, o.keypoint}] = t;
+  const Camera& camera = recon.CameraOf(image_id);
+  std::vector<RayConstraint> constraints;
+  for (const SfmPoint& p : recon.points) {
+    if (p.track.empty()) continue;
+    const auto t = track_of.find({p.track.front().image_id, p.track.front().keypoint});
+    if (t == track_of.end()) continue;
+    for (const TrackObservation& o : tracks[t->second]) {
+      if (o.image_id != image_id) continue;
+      const Eigen::Vector3d d =
+          rotation.transpose() * CameraRayFromImage(camera, recon.Keypoint(o)).normalized();
+      constraints.push_back({Eigen::Matrix3d::Identity() - d * d.transpose(), p.xyz, o});
+    }
+  }
+  return constraints;
+}
+
+bool SolveCentre(const std::vector<RayConstraint>& constraints, const std::vector<int>& use,
+                 Eigen::Vector3d* centre) {
+  Eigen::Matrix3d a = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (int i : use) {
+    a += constraints[i].projector;
+    b += constraints[i].projector * constraints[i].xyz;
+  }
+  const Eigen::FullPivLU<Eigen::Matrix3d> lu(a);
+  if (lu.rank() < 3) return false;
+  *centre = lu.solve(b);
+  return true;
+}
+
+std::vector<int> CentreInliers(const std::vector<RayConstraint>& constraints,
+                               const Eigen::Vector3d& centre, uint32_t image_id,
+                               const Eigen::Matrix3d& rotation, double max_px,
+                               Reconstruction* recon) {
+  Rigid3d& pose = recon->poses[image_id];
+  pose.rotation = Eigen::Quaterniond(rotation).normalized();
+  pose.translation = -(rotation * centre);
+  std::vector<int> inliers;
+  for (int i = 0; i < static_cast<int>(constraints.size()); ++i)
+    if (ReprojectionErrorPx(*recon, constraints[i].xyz, constraints[i].observation) <= max_px)
+      inliers.push_back(i);
+  recon->poses.erase(image_id);
+  return inliers;
+}
+
+}  // namespace
+
+int LocaliseWithKnownRotation(const std::vector<Track>& tracks, uint32_t image_id,
+                              const Eigen::Matrix3d& rotation, const LocalisationOptions& options,
+                              Reconstruction* recon) {
+  recon->poses.erase(image_id);
+  const std::vector<RayConstraint> constraints = RayConstraints(tracks, image_id, rotation, *recon);
+  const int n = static_cast<int>(constraints.size());
+  if (n < std::max(2, options.min_inliers)) return 0;
+  std::mt19937 rng(options.seed);
+  std::uniform_int_distribution<int> pick(0, n - 1);
+  std::vector<int> best;
+  for (int it = 0; it < options.ransac_iterations; ++it) {
+    const int i = pick(rng), j = pick(rng);
+    Eigen::Vector3d centre;
+    if (i == j || !SolveCentre(constraints, {i, j}, &centre)) continue;
+    std::vector<int> inliers =
+        CentreInliers(constraints, centre, image_id, rotation, options.max_reprojection_px, recon);
+    if (inliers.size() > best.size()) best = std::move(inliers);
+  }
+  Eigen::Vector3d centre;
+  for (int round = 0; round < 3 && static_cast<int>(best.size()) >= options.min_inliers; ++round) {
+    if (!SolveCentre(constraints, best, &centre)) return 0;
+    best =
+        CentreInliers(constraints, centre, image_id, rotation, options.max_reprojection_px, recon);
+  }
+  if (static_cast<int>(best.size()) < options.min_inliers) return static_cast<int>(best.size());
+  if (!SolveCentre(constraints, best, &centre)) return 0;
+  Rigid3d& pose = recon->poses[image_id];
+  pose.rotation = Eigen::Quaterniond(rotation).normalized();
+  pose.translation = -(rotation * centre);
+  return static_cast<int>(best.size());
 }
 
 double MeanReprojectionErrorPx(const Reconstruction& recon) {

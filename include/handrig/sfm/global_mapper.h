@@ -1,12 +1,15 @@
 #pragma once
 // handrig's global structure-from-motion mapper (`sfm.mapper: global`), after GLOMAP:
-//   1. view graph: relative poses of the verified pairs (view_graph.h), triangle-loop filter,
-//      largest connected component;
+//   1. view graph: relative poses of the verified pairs (view_graph.h), with their alternatives
+//      (repeated texture) chosen by triangle loops, triangle-loop filter, largest connected
+//      component;
 //   2. robust rotation averaging (rotation_averaging.h), pairs that disagree with the result
 //      dropped and the rotations re-averaged;
 //   3. tracks by union-find (tracks.h);
 //   4. global positioning of cameras and points from random initial positions (positioning.h);
-//   5. bundle adjustment with the intrinsics fixed, filtering by reprojection error, then
+//   5. bundle adjustment with the intrinsics fixed, filtering by reprojection error; images whose
+//      rotation left the averaged one by more than max_rotation_error_deg are placed again with
+//      the averaged rotation (LocaliseWithKnownRotation, reconstruction.h); then
 //      re-triangulation of all tracks, bundle adjustment with focal and distortion refined,
 //      filtering by reprojection error and triangulation angle, and a final bundle adjustment.
 // Input: the matches database as data; output: a COLMAP SparseModel (poses cam_from_world,
@@ -26,6 +29,7 @@ struct GlobalMapperOptions {
   int min_pair_inliers = 30;          // pairs with fewer cheirality-consistent inliers are dropped
   double max_epipolar_error_px = 1;   // Sampson distance for a match to count as an inlier, px
   double max_loop_error_deg = 5;      // triangle loops composing to more than this are bad
+  int max_alternative_poses = 2;      // other well-supported poses a pair keeps for the loops
   double max_rotation_error_deg = 5;  // pairs disagreeing with the averaged rotations are dropped
   int positioning_tracks_per_image = 400;    // longest tracks used in global positioning, per image
   int positioning_min_track_length = 3;      // shorter tracks are only triangulated afterwards
@@ -48,12 +52,16 @@ struct GlobalMapperSummary {
   int images = 0;                   // in the database
   int database_pairs = 0;           // verified pairs read
   int view_graph_pairs = 0;         // with a relative pose
+  int ambiguous_pairs = 0;          // with at least one alternative pose
+  int switched_pairs = 0;           // whose loops chose an alternative over the best pose
   int loop_rejected_pairs = 0;      // dropped by the triangle-loop filter
   int rotation_rejected_pairs = 0;  // dropped after rotation averaging
   int component_images = 0;         // images in the largest component
   int tracks = 0;                   // consistent tracks
   int inconsistent_tracks = 0;      // dropped
   int positioning_tracks = 0;
+  int drifted_images = 0;      // whose adjusted rotation left the averaged one (then relocalised)
+  int relocalised_images = 0;  // of those, placed again with the averaged rotation
   int registered = 0;
   int points = 0;
   double mean_reprojection_error_px = 0;

@@ -72,6 +72,24 @@ int TriangulateTracks(const std::vector<Track>& tracks, const TriangulationOptio
 // observations were removed.
 int FilterPoints(const TriangulationOptions& options, Reconstruction* recon);
 
+struct LocalisationOptions {
+  double max_reprojection_px = 4;  // a correspondence agreeing worse is an outlier
+  int min_inliers = 20;            // fewer agreeing correspondences: the image stays unregistered
+  int ransac_iterations = 1000;    // two-point samples
+  unsigned seed = 1;
+};
+
+// Registers image `image_id` with the given rotation (cam_from_world, e.g. the averaged global
+// rotation) and the camera centre on which most of its 2D-3D correspondences agree: those between
+// its keypoints and the reconstruction's points, linked through `tracks` (a point belongs to the
+// track that holds one of its observations). Two-point RANSAC on the linear constraint that the
+// point lies on the keypoint's ray, (I - d d^T)(X - c) = 0, inliers by reprojection error, then
+// least squares on the inliers. Adds no observation (re-triangulate afterwards). Returns the
+// number of inliers; the image is left unregistered when it is below min_inliers.
+int LocaliseWithKnownRotation(const std::vector<Track>& tracks, uint32_t image_id,
+                              const Eigen::Matrix3d& rotation, const LocalisationOptions& options,
+                              Reconstruction* recon);
+
 // Mean reprojection error over all observations, pixels.
 double MeanReprojectionErrorPx(const Reconstruction& recon);
 
