@@ -127,6 +127,94 @@ TEST(SfmMetrics, MisplacedCamerasAreAlignmentOutliersButCountInTheErrors) {
   EXPECT_LT(m.centre_error_m.median, 1e-9);
 }
 
+// Views on rings as handrig synth places them: ring after ring, each in azimuth order from a
+// random start with jittered spacing and elevation, looking at a point near the origin. `arc_deg`
+// < 360 makes a ring an arc.
+SparseModel RingModel(const std::vector<std::pair<int, double>>& rings, double arc_deg,
+                      uint64_t seed) {
+  SparseModel model;
+  model.cameras[1] = Camera{1, CameraModel::kPinhole, 640, 480, {500, 500, 320, 240}};
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int index = 0;
+  for (const auto& [views, elevation_deg] : rings) {
+    const double start = 180 * u(rng);
+    for (int k = 0; k < views; ++k, ++index) {
+      const double azimuth = (start + arc_deg / views * (k + 0.3 * u(rng))) * M_PI / 180;
+      const double elevation = (elevation_deg + 4 * u(rng)) * M_PI / 180;
+      const double distance = 0.35 + 0.05 * u(rng);
+      const Eigen::Vector3d eye =
+          distance * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
+                                     std::cos(elevation) * std::sin(azimuth), std::sin(elevation));
+      const Eigen::Vector3d aim(0.015 * u(rng), 0.015 * u(rng), 0.02);
+      const Rigid3d pose = LookAt(eye, aim, {0, 0, 1});
+      Image image;
+      image.id = index + 1;
+      image.camera_id = 1;
+      char name[32];
+      std::snprintf(name, sizeof(name), "view_%03d.jpg", index);
+      image.name = name;
+      image.cam_from_world_rotation = pose.rotation;
+      image.cam_from_world_translation = pose.translation;
+      model.images[image.id] = image;
+    }
+  }
+  return model;
+}
+
+TEST(FindCameraRings, FindsSynthsRingsInCaptureOrder) {
+  const SparseModel gt = RingModel({{11, 30}, {8, 50}, {5, 70}}, 360, 7);
+  const std::vector<CameraRing> rings = FindCameraRings(gt);
+  ASSERT_EQ(rings.size(), 3u);
+  EXPECT_EQ(rings[0].gt_image_ids.size(), 11u);
+  EXPECT_EQ(rings[1].gt_image_ids.size(), 8u);
+  EXPECT_EQ(rings[2].gt_image_ids.size(), 5u);
+  EXPECT_EQ(rings[1].gt_image_ids.front(), 12u);
+  EXPECT_EQ(rings[1].gt_image_ids.back(), 19u);
+}
+
+TEST(FindCameraRings, AnArcIsNoRing) {
+  EXPECT_TRUE(FindCameraRings(RingModel({{12, 35}, {8, 60}}, 250, 8)).empty());
+  EXPECT_EQ(FindCameraRings(RingModel({{12, 35}, {8, 60}}, 360, 8)).size(), 2u);
+}
+
+// The last view of the first ring placed 3 mm off: its ring's closure error is 3 mm, the other
+// ring's stays near zero (the alignment, which keeps the moved view as an inlier, spreads a
+// little of the offset over every view).
+TEST(SfmMetrics, RingClosureReportsTheFirstAndLastViewsOfEachRing) {
+  const SparseModel gt = RingModel({{15, 35}, {9, 60}}, 360, 9);
+  SparseModel moved = gt;
+  MoveCentre(&moved.images[15], moved.images[15].CameraCenter() + Eigen::Vector3d(0, 0.003, 0));
+  const SparseModel rec = Reconstruction(moved, RecFromGt());
+  const Alignment alignment = AlignToGroundTruth(rec, gt);
+  const SfmMetrics m = ComputeSfmMetrics(rec, gt, alignment);
+  ASSERT_EQ(m.rings.size(), 2u);
+  EXPECT_EQ(m.rings[0].first_image, "view_000.jpg");
+  EXPECT_EQ(m.rings[0].last_image, "view_014.jpg");
+  EXPECT_EQ(m.rings[0].views, 15);
+  EXPECT_NEAR(m.rings[0].last_centre_error_m.value(), 0.003, 5e-4);
+  EXPECT_LT(m.rings[0].first_centre_error_m.value(), 5e-4);
+  EXPECT_LT(m.rings[1].last_centre_error_m.value(), 5e-4);
+  ASSERT_TRUE(m.max_ring_closure_error_m);
+  EXPECT_NEAR(*m.max_ring_closure_error_m, 0.003, 5e-4);
+  const nlohmann::json json = ToJson(m)["ring_closure"];
+  EXPECT_NEAR(json["max_centre_error_mm"].get<double>(), 3, 0.5);
+  EXPECT_EQ(json["rings"][1]["first_image"], "view_015.jpg");
+  EXPECT_EQ(json["unregistered_views"], 0);
+}
+
+TEST(SfmMetrics, AnUnregisteredRingEndLeavesNoClosureError) {
+  const SparseModel gt = RingModel({{15, 35}, {9, 60}}, 360, 10);
+  SparseModel rec = Reconstruction(gt, RecFromGt());
+  rec.images.erase(100 + 24);  // view_023, the second ring's last view
+  const SfmMetrics m = ComputeSfmMetrics(rec, gt, AlignToGroundTruth(rec, gt));
+  ASSERT_EQ(m.rings.size(), 2u);
+  EXPECT_FALSE(m.rings[1].last_centre_error_m);
+  EXPECT_EQ(m.closure_unregistered_views, 1);
+  EXPECT_FALSE(m.max_ring_closure_error_m);
+  EXPECT_TRUE(ToJson(m)["ring_closure"]["max_centre_error_mm"].is_null());
+}
+
 TEST(AlignToGroundTruth, FewerThanThreeMatchesIsAnError) {
   const SparseModel gt = GtModel(5, 6);
   SparseModel rec = Reconstruction(gt, RecFromGt());
