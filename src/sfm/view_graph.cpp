@@ -215,7 +215,9 @@ std::vector<PoseHypothesis> PosesFromHomography(const Eigen::Matrix3d& h, const 
 }
 
 // Homographies (normalised coordinates) of the dominant planes: RANSAC, then RANSAC again on the
-// matches the planes found so far leave out (table, backdrop, a shifted copy of a texture).
+// matches the planes found so far leave out (table, backdrop, a shifted copy of a texture). On
+// hand24 COLMAP's stored H brings most of the gain; our two planes cover the pairs whose stored H
+// is the copy's (the repeated-texture test).
 std::vector<Eigen::Matrix3d> DominantHomographies(const Correspondences& c, double threshold,
                                                   int max_planes) {
   constexpr int kMinPlaneMatches = 15;
@@ -242,21 +244,6 @@ std::vector<Eigen::Matrix3d> DominantHomographies(const Correspondences& c, doub
     rest = std::move(left);
   }
   return out;
-}
-
-// The correspondences that none of `poses` counts as an inlier.
-Correspondences Unexplained(const Correspondences& c, const std::vector<PoseHypothesis>& poses) {
-  std::vector<char> explained(c.x1.size(), 0);
-  for (const PoseHypothesis& p : poses)
-    for (int i : p.inliers) explained[i] = 1;
-  Correspondences rest;
-  for (size_t i = 0; i < c.x1.size(); ++i)
-    if (!explained[i]) {
-      rest.x1.push_back(c.x1[i]);
-      rest.x2.push_back(c.x2[i]);
-      rest.matches.push_back(c.matches[i]);
-    }
-  return rest;
 }
 
 // Every pose hypothesis of a pair: the decompositions of the five-point RANSAC's essential
@@ -299,8 +286,9 @@ bool SameRotation(const PoseHypothesis& a, const PoseHypothesis& b, double toler
 
 // The refined poses of a pair, most inliers first, with pairwise different rotations: the best one
 // and up to max_alternatives others with enough support. Among the hypotheses, most inliers first,
-// each one not near a pose already kept is refined and kept; then a five-point RANSAC on the
-// matches no kept pose explains adds poses that only a minority of the matches support.
+// each one not near a pose already kept is refined and kept. (A five-point RANSAC on the matches
+// that no kept pose explains found no further true pose on hand24 and cost 40 % of the view
+// graph's time: left out.)
 std::vector<PoseHypothesis> DistinctPoses(std::vector<PoseHypothesis> hypotheses,
                                           const Correspondences& c, double focal,
                                           const RelativePoseOptions& options) {
@@ -321,18 +309,6 @@ std::vector<PoseHypothesis> DistinctPoses(std::vector<PoseHypothesis> hypotheses
   for (PoseHypothesis& h : hypotheses) {
     if (kept.size() >= wanted) break;
     keep(std::move(h));
-  }
-  constexpr size_t kMinSeed = 10;  // unexplained correspondences worth a RANSAC
-  while (!kept.empty() && kept.size() < wanted) {
-    const Correspondences rest = Unexplained(c, kept);
-    if (rest.x1.size() < kMinSeed) break;
-    std::vector<PoseHypothesis> seeds;
-    for (const Eigen::Matrix3d& e : FivePointEssentials(rest, options.max_sampson_error_px / focal))
-      seeds.push_back(DecomposeEssential(
-          e, c, std::pow(options.max_sampson_error_px / focal, 2)));  // scored on all matches
-    const size_t before = kept.size();
-    for (PoseHypothesis& h : seeds) keep(std::move(h));
-    if (kept.size() == before) break;
   }
   std::stable_sort(kept.begin(), kept.end(),
                    [](auto& a, auto& b) { return a.inliers.size() > b.inliers.size(); });
