@@ -52,7 +52,9 @@ struct RelativePoseOptions {
   double max_sampson_error_px = 1;  // inlier threshold on the Sampson distance, pixels
   bool refine = true;               // refine (R, t) on the inliers' Sampson error (Ceres)
   int max_alternatives = 2;         // other poses kept per pair (0: only the best)
-  double min_alternative_deg = 3;   // an alternative's rotation differs at least this much
+  // An alternative's rotation differs at least this much from the other poses: more than twice
+  // the loop tolerance, so that a pose and its alternative never both close a triangle.
+  double min_alternative_deg = 10;
   // An alternative needs at least this fraction of the best pose's inliers.
   double min_alternative_support = 0.3;
 };
