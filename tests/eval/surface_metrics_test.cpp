@@ -68,31 +68,13 @@ TEST(AnalyseTopology, ClosedSphereIsWatertightWithOneComponent) {
   EXPECT_EQ(t.num_faces, 20u * 64);
 }
 
-// A torus of n x m quads, each split in two, consistently oriented.
-TriangleMesh Torus(int n, int m) {
-  TriangleMesh torus;
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      const double u = 2 * M_PI * i / n, v = 2 * M_PI * j / m;
-      torus.vertices.emplace_back((2 + std::cos(v)) * std::cos(u), (2 + std::cos(v)) * std::sin(u),
-                                  std::sin(v));
-    }
-  auto id = [&](int i, int j) { return (i % n) * m + j % m; };
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < m; ++j) {
-      torus.faces.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
-      torus.faces.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
-    }
-  return torus;
-}
-
 TEST(AnalyseTopology, GenusCountsHandles) {
   EXPECT_EQ(AnalyseTopology(Icosphere(2)).genus(), 0);
-  const MeshTopology torus = AnalyseTopology(Torus(24, 12));
+  const MeshTopology torus = AnalyseTopology(testing::Torus(2, 1, 24, 12));
   ASSERT_TRUE(torus.watertight());
   EXPECT_EQ(torus.genus(), 1);
   EXPECT_EQ(ToJson(torus)["genus"], 1);
-  TriangleMesh holed = Torus(24, 12);
+  TriangleMesh holed = testing::Torus(2, 1, 24, 12);
   holed.faces.pop_back();
   EXPECT_TRUE(ToJson(AnalyseTopology(holed))["genus"].is_null());
 }
@@ -181,7 +163,8 @@ TEST(FacesAbovePlane, KeepsTheSideTheNormalPointsTo) {
     return 0.5 * (b - a).cross(c - a).norm();
   };
   for (const auto& f : kept.faces) {
-    const double z = (sphere.vertices[f[0]] + sphere.vertices[f[1]] + sphere.vertices[f[2]]).z() / 3;
+    const double z =
+        (sphere.vertices[f[0]] + sphere.vertices[f[1]] + sphere.vertices[f[2]]).z() / 3;
     EXPECT_LT(z, 0.5 - 0.01 + 1e-6);
     area_kept += area(f);
   }

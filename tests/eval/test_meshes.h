@@ -1,6 +1,7 @@
 #pragma once
 // Analytic meshes for the eval tests.
 #include <Eigen/Core>
+#include <cmath>
 #include <map>
 #include <utility>
 #include <vector>
@@ -78,6 +79,26 @@ inline TriangleMesh Merged(const std::vector<TriangleMesh>& meshes) {
       all.faces.push_back(f + Eigen::Vector3i::Constant(offset));
   }
   return all;
+}
+
+// A torus about z: ring radius big, tube radius small, nu x nv quads split in two, faces
+// consistently oriented; watertight, genus 1.
+inline TriangleMesh Torus(double big, double small, int nu, int nv) {
+  TriangleMesh m;
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
+      m.vertices.emplace_back(static_cast<float>((big + small * std::cos(v)) * std::cos(u)),
+                              static_cast<float>((big + small * std::cos(v)) * std::sin(u)),
+                              static_cast<float>(small * std::sin(v)));
+    }
+  auto id = [&](int i, int j) { return ((i + nu) % nu) * nv + (j + nv) % nv; };
+  for (int i = 0; i < nu; ++i)
+    for (int j = 0; j < nv; ++j) {
+      m.faces.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
+      m.faces.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
+    }
+  return m;
 }
 
 }  // namespace handrig::testing

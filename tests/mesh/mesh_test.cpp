@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <random>
 
+#include "../eval/test_meshes.h"
 #include "../segment/hand_scene.h"
 #include "handrig/geometry/mesh_distance.h"
 #include "handrig/geometry/raycast.h"
@@ -32,24 +33,6 @@ TriangleMesh Cube(double size) {
   return m;
 }
 
-TriangleMesh Torus(double big, double small, int nu, int nv) {
-  TriangleMesh m;
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      const double u = 2 * M_PI * i / nu, v = 2 * M_PI * j / nv;
-      m.vertices.emplace_back(static_cast<float>((big + small * std::cos(v)) * std::cos(u)),
-                              static_cast<float>((big + small * std::cos(v)) * std::sin(u)),
-                              static_cast<float>(small * std::sin(v)));
-    }
-  auto id = [&](int i, int j) { return ((i + nu) % nu) * nv + (j + nv) % nv; };
-  for (int i = 0; i < nu; ++i)
-    for (int j = 0; j < nv; ++j) {
-      m.faces.emplace_back(id(i, j), id(i + 1, j), id(i + 1, j + 1));
-      m.faces.emplace_back(id(i, j), id(i + 1, j + 1), id(i, j + 1));
-    }
-  return m;
-}
-
 TEST(MeshOptions, DefaultsDescribeAndCheck) {
   MeshOptions o;
   EXPECT_NO_THROW(o.Check());
@@ -69,7 +52,7 @@ TEST(AnalyseMesh, CubeAndTorus) {
   EXPECT_EQ(cube.genus, 0);
   EXPECT_NEAR(cube.volume, 8, 1e-9);
   EXPECT_NEAR(cube.area, 24, 1e-9);
-  const MeshStats torus = AnalyseMesh(Torus(2, 0.5, 40, 20));
+  const MeshStats torus = AnalyseMesh(testing::Torus(2, 0.5, 40, 20));
   EXPECT_TRUE(torus.watertight);
   EXPECT_EQ(torus.genus, 1);
   TriangleMesh open = Cube(1);
