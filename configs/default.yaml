@@ -12,7 +12,7 @@ matching:
   exhaustive_max_images: 60  # exhaustive costs N²/2 pairs: 1770 at 60 views
   guided_matching: false    # true doubles the inliers and triples the time
 sfm:
-  mapper: incremental       # colmap mapper; global (handrig's, issue 9) is not yet as reliable
+  mapper: global            # handrig's (issue 9; falls back to colmap mapper); incremental: colmap mapper
   min_registered_fraction: 0.6
   fix_intrinsics_while_mapping: true   # EXIF focal fixed while mapping, refined at the end
 undistort:

@@ -23,7 +23,7 @@ tmp=$PWD/bench/tmp
 mkdir -p "$tmp" bench/results
 
 # The anchors, measured beside the first run of each capture on the same inputs:
-#  - the mapper that is not the default (sfm.mapper=global today) from the run's matched database,
+#  - the mapper that is not the default (colmap mapper, sfm.mapper=incremental) from the run's matched database,
 #    in WS/anchors/mapper (a workspace that stops after sfm);
 #  - `colmap poisson_mesher` on the run's segment/hand_points.ply, in WS/anchors/colmap_poisson.ply
 #    (the time it takes is in poisson_seconds.txt).
@@ -39,7 +39,7 @@ m = json.load(open(sys.argv[1]))
 m["stages"] = {k: v for k, v in m["stages"].items() if k in ("ingest", "features", "matching")}
 json.dump(m, open(sys.argv[2], "w"), indent=2)' "$ws/manifest.json" "$mapper/manifest.json"
   "$handrig" run-pipeline "$capture/images" -w "$mapper" -c configs/default.yaml --to sfm \
-      --set sfm.mapper=global >"$anchors/mapper.log" 2>&1 || echo "bench: anchor mapper failed, see $anchors/mapper.log"
+      --set sfm.mapper=incremental >"$anchors/mapper.log" 2>&1 || echo "bench: anchor mapper failed, see $anchors/mapper.log"
   "$handrig" eval -w "$mapper" --gt "$gt" --json "$anchors/mapper_eval.json" >/dev/null 2>&1 || true
   local start end
   start=$(date +%s.%N)

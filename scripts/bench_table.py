@@ -111,30 +111,35 @@ def ratio(a, b):
 
 def anchor_tables(rows):
     lines = ["## Anchors (same inputs, same run)", "",
-             "Mappers, from the same matched database: `colmap mapper` (incremental, today's default) "
-             "against handrig's global mapper (`sfm.mapper=global`, which falls back to `colmap mapper` when "
-             "its self-checks fail: 'used' says which one produced the model). Ratio = global s / colmap s.", ""]
+             "Mappers, from the same matched database: `colmap mapper` (`sfm.mapper=incremental`) against "
+             "handrig's global mapper (`sfm.mapper=global`, the default since session 5; it falls back to "
+             "`colmap mapper` when its self-checks fail: 'used' says which one produced the model). The "
+             "default runs in the pipeline, the other as the anchor. Ratio = global s / colmap s.", ""]
     notes = []
     header = ["capture", "colmap s", "global s", "ratio", "used"]
     for title, _, _ in MAPPER_ANCHOR:
         header += [f"{title} colmap", f"{title} global"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
-        a, ev = r["anchors"], r["eval"] or {}
-        ours = (a["mapper_eval"] or {}).get("sfm", {})
-        cells = [r["capture"], fmt_value("{:.1f}", r["stage_seconds_run1"].get("sfm")),
-                 fmt_value("{:.1f}", a["mapper_seconds"]),
-                 ratio(a["mapper_seconds"], r["stage_seconds_run1"].get("sfm")),
-                 str(a["mapper_summary"].get("mapper_used", "—"))]
-        fell_back = a["mapper_summary"].get("mapper_used") != "global"
+        a = r["anchors"]
+        # The anchor runs the mapper that is not the default: find which side is which.
+        main = {"eval": (r["eval"] or {}).get("sfm", {}), "seconds": r["stage_seconds_run1"].get("sfm"),
+                "summary": r["sfm_summary"]}
+        anchor = {"eval": (a["mapper_eval"] or {}).get("sfm", {}), "seconds": a["mapper_seconds"],
+                  "summary": a["mapper_summary"]}
+        glob, colmap = (anchor, main) if "global" in anchor["summary"] else (main, anchor)
+        used = str(glob["summary"].get("mapper_used", "—"))
+        cells = [r["capture"], fmt_value("{:.1f}", colmap["seconds"]), fmt_value("{:.1f}", glob["seconds"]),
+                 ratio(glob["seconds"], colmap["seconds"]), used]
+        fell_back = used != "global"
         for _, key, fmt in MAPPER_ANCHOR:
-            cells += [fmt_value(fmt, lookup(ev.get("sfm", {}), key)),
-                      "fell back" if fell_back else fmt_value(fmt, lookup(ours, key))]
+            cells += [fmt_value(fmt, lookup(colmap["eval"], key)),
+                      "fell back" if fell_back else fmt_value(fmt, lookup(glob["eval"], key))]
         lines.append("| " + " | ".join(cells) + " |")
-        if fell_back and a["mapper_summary"]:
-            g = a["mapper_summary"].get("global", {})
+        if fell_back and glob["summary"]:
+            g = glob["summary"].get("global", {})
             notes.append(f"{r['capture']}: the global mapper registered {g.get('registered', '?')} of "
-                         f"{a['mapper_summary'].get('total', '?')} images ({a['mapper_summary'].get('fallback_reason', '')}), "
+                         f"{glob['summary'].get('total', '?')} images ({glob['summary'].get('fallback_reason', '')}), "
                          "so the sfm stage used `colmap mapper`; 'global s' includes both mappers.")
     lines += [""] + [f"- {n}" for n in notes]
     lines += ["", "Meshers, from the same `segment/hand_points.ply`: handrig's mesh stage (Poisson bounded by "
@@ -184,6 +189,8 @@ def main():
                      "stage_seconds": times, "stage_seconds_run1": per_run[0],
                      "total_seconds": sum(times.values()),
                      "peak_rss_mb": max(rss, default=0), "eval": c["runs"][0]["eval"],
+                     "sfm_summary": (c["runs"][0]["manifest"] or {}).get("stages", {}).get("sfm", {})
+                                    .get("summary", {}),
                      "anchors": c["runs"][0]["anchors"]})
     with open(out + ".json", "w") as f:
         json.dump({"cores": int(cores), "captures": rows}, f, indent=2)

@@ -53,7 +53,7 @@ struct EnumNames<MapperKind> {
 };
 
 struct SfmOptions {
-  MapperKind mapper = MapperKind::kIncremental;  // global: handrig's global mapper (sfm module)
+  MapperKind mapper = MapperKind::kGlobal;  // handrig's (sfm module); incremental: colmap mapper
   double min_registered_fraction = 0.6;  // fewer registered images than this fails the stage
   int init_min_num_inliers = 50;         // COLMAP default 100: too strict for hand captures
   double init_min_tri_angle = 8;         // degrees; COLMAP default 16
