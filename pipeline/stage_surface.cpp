@@ -174,7 +174,6 @@ StageResult RunMeshStage(StageContext& ctx) {
   // Per view the segment stage's hand mask and the MVS depth map, for carving (a view without
   // them does not carve). The depth maps are in the points' frame (dense/sparse).
   std::vector<MeshView> views(images.size());
-  std::vector<char> used(images.size(), 0);
   ParallelFor(0, static_cast<int>(images.size()), [&](int i) {
     const Image& image = *images[i];
     MeshView& v = views[i];
@@ -183,11 +182,8 @@ StageResult RunMeshStage(StageContext& ctx) {
     if (options.carve_min_views > 0) v.mask = ReadHandMask(ctx, image.name);
     if (options.freespace_min_views > 0)
       v.depth = ReadCarvingDepth(ctx, image.name, options.freespace_depth_downsample);
-    used[i] = !v.mask.empty() || v.depth.width > 0;
   });
-  std::vector<MeshView> carving_views;
-  for (size_t i = 0; i < views.size(); ++i)
-    if (used[i]) carving_views.push_back(std::move(views[i]));
+  std::erase_if(views, [](const MeshView& v) { return v.mask.empty() && v.depth.width == 0; });
   const nlohmann::json segment = ReadJson(ctx.In("segment/segment.json"));
   const PointCloud points = ReadPlyPointCloud(ctx.In("segment/hand_points.ply"));
   const auto visibility = ReadPointVisibility(ctx.In("segment/hand_points.ply.vis"));
@@ -198,7 +194,7 @@ StageResult RunMeshStage(StageContext& ctx) {
   input.metres_per_unit = segment.at("metres_per_unit").get<double>();
   for (const auto& plane : segment.at("planes"))
     input.support_planes.push_back(CutPlaneFromJson(plane));
-  input.views = std::move(carving_views);
+  input.views = std::move(views);
 
   MeshSummary summary;
   const TriangleMesh mesh = ReconstructHandMesh(input, options, &summary);
