@@ -55,6 +55,29 @@ json.dump(m, open(sys.argv[2], "w"), indent=2)' "$ws/manifest.json" "$mapper/man
   fi
 }
 
+# Texture on views it did not see: the texture stage again with every 5th view held out, in a
+# hard-linked copy of the workspace (WS/anchors/holdout; stages replace their outputs by rename, so
+# the copy never writes into the run's files; manifest, config and logs are real copies), then
+# eval's texture.held_out PSNR.
+run_holdout() {
+  local ws=$1 capture=$2 copy=$1/anchors/holdout entry
+  rm -rf "$copy" && mkdir -p "$copy"
+  for entry in "$ws"/*; do
+    case $(basename "$entry") in
+      anchors|logs|manifest.json|config.yaml|eval.json|load.txt) ;;
+      *) cp -al "$entry" "$copy/" ;;
+    esac
+  done
+  cp -a "$ws/logs" "$ws/manifest.json" "$ws/config.yaml" "$copy/"
+  if "$handrig" run-stage texture -w "$copy" --set texture.holdout_every=5 \
+      >"$ws/anchors/holdout.log" 2>&1; then
+    "$handrig" eval -w "$copy" --gt "$capture/gt" --json "$ws/anchors/holdout_eval.json" \
+        >/dev/null 2>&1 || true
+  else
+    echo "bench: anchor texture hold-out failed, see $ws/anchors/holdout.log"
+  fi
+}
+
 # name views pose
 captures=("spread25 25 spread" "spread50 50 spread" "spread100 100 spread" "curl50 50 curl")
 results=()
@@ -77,7 +100,10 @@ for c in "${captures[@]}"; do
     # The 1-minute load average before and after: other work on the machine skews the times.
     echo "$load_before $(cut -d' ' -f1 /proc/loadavg)" >"$ws/load.txt"
     "$handrig" eval -w "$ws" --gt "$capture/gt" --json "$ws/eval.json" >/dev/null 2>&1 || true
-    [ "$r" = 1 ] && run_anchors "$ws" "$capture"
+    if [ "$r" = 1 ]; then
+      run_anchors "$ws" "$capture"
+      run_holdout "$ws" "$capture"
+    fi
     results+=("$name:$views:$pose:$ws")
   done
 done

@@ -102,7 +102,8 @@ def load_anchors(ws):
             "mapper_seconds": sfm.get("duration_s") if sfm.get("status") == "done" else None,
             "mapper_summary": sfm.get("summary", {}),
             "poisson_eval": load(os.path.join(anchors, "poisson_eval.json")),
-            "poisson_seconds": read_seconds(os.path.join(anchors, "poisson_seconds.txt"))}
+            "poisson_seconds": read_seconds(os.path.join(anchors, "poisson_seconds.txt")),
+            "holdout_eval": load(os.path.join(anchors, "holdout_eval.json"))}
 
 
 def ratio(a, b):
@@ -158,6 +159,21 @@ def anchor_tables(rows):
                  ratio(r["stage_seconds_run1"].get("mesh"), a["poisson_seconds"])]
         for _, key, fmt in MESH_ANCHOR:
             cells += [fmt_value(fmt, lookup(ev.get("mesh", {}), key)), fmt_value(fmt, lookup(theirs, key))]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["", "Texture on views it did not see: the texture stage again with `texture.holdout_every=5` "
+              "(every 5th view by name left out) in a copy of the workspace; PSNR and SSIM on the GT hand "
+              "pixels of the held-out views, beside the run's own (all views textured, every view scored).", ""]
+    header = ["capture", "PSNR dB run", "SSIM run", "held out", "PSNR dB held out", "min PSNR held out",
+              "SSIM held out", "PSNR dB used (hold-out run)"]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    for r in rows:
+        ours = (r["eval"] or {}).get("texture", {})
+        hold = ((r["anchors"]["holdout_eval"] or {}).get("texture", {}))
+        held = hold.get("held_out", {})
+        cells = [r["capture"], fmt_value("{:.1f}", ours.get("psnr_db_median")),
+                 fmt_value("{:.2f}", ours.get("ssim_mean")), fmt_value("{}", held.get("views")),
+                 fmt_value("{:.1f}", held.get("psnr_db_median")), fmt_value("{:.1f}", held.get("psnr_db_min")),
+                 fmt_value("{:.2f}", held.get("ssim_mean")), fmt_value("{:.1f}", hold.get("psnr_db_median"))]
         lines.append("| " + " | ".join(cells) + " |")
     return lines
 
