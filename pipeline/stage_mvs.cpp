@@ -4,7 +4,6 @@
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
-#include "handrig/core/progress.h"
 #include "handrig/keypoints/hand_detector.h"
 #include "handrig/mvs/dense_io.h"
 #include "handrig/mvs/mvs.h"
@@ -41,13 +40,10 @@ StageResult RunMvsStage(StageContext& ctx) {
   if (options.roi == MvsRoi::kHand)
     hand_boxes = SetHandBoxes(ImageHandsFromJson(ReadJson(ctx.In("keypoints/2d.json"))), &scene);
   const auto stereo = ctx.Out("dense/stereo/patch-match.cfg").parent_path();
-  const long passes = options.geom_consistency ? 2 : 1;
-  Progress progress("mvs", passes * static_cast<long>(scene.views.size()));
   const auto on_view = [&](const MvsViewResult& view) {
     WriteViewMaps(stereo, view);
     spdlog::debug("mvs: {} {}: {} valid pixels, sources {}", MapKindName(view.kind), view.name,
                   view.num_valid, fmt::format("{}", fmt::join(view.source_names, ",")));
-    progress.Tick();
   };
   // The geometric pass reads the photometric maps back from the files just written, so that
   // memory stays bounded by mvs.max_cached_views views.
