@@ -26,7 +26,8 @@ mkdir -p "$tmp" bench/results
 #  - the mapper that is not the default (colmap mapper, sfm.mapper=incremental) from the run's matched database,
 #    in WS/anchors/mapper (a workspace that stops after sfm);
 #  - `colmap poisson_mesher` on the run's segment/hand_points.ply, in WS/anchors/colmap_poisson.ply
-#    (the time it takes is in poisson_seconds.txt).
+#    (the time it takes is in poisson_seconds.txt);
+#  - the texture stage with views held out (run_holdout below), in WS/anchors/holdout.
 run_anchors() {
   local ws=$1 capture=$2 anchors=$1/anchors gt=$2/gt
   mkdir -p "$anchors"
