@@ -39,6 +39,16 @@ std::string NewRunId() {
   return NowIso() + "-" + Hasher().Add(std::to_string(device()) + std::to_string(getpid())).hex();
 }
 
+// CPU seconds (user + system) of handrig's threads and of the programs it ran and waited for.
+double CpuSeconds() {
+  rusage self{}, children{};
+  getrusage(RUSAGE_SELF, &self);
+  getrusage(RUSAGE_CHILDREN, &children);
+  const auto seconds = [](const timeval& t) { return t.tv_sec + t.tv_usec * 1e-6; };
+  return seconds(self.ru_utime) + seconds(self.ru_stime) + seconds(children.ru_utime) +
+         seconds(children.ru_stime);
+}
+
 double PeakRssMb() {
   rusage self{}, children{};
   getrusage(RUSAGE_SELF, &self);
@@ -218,6 +228,7 @@ int Session::Run(const StageDef& stage) {
   StageContext ctx{root_,    tmp,      log_file,          manifest_.photos_dir,
                    &config_, threads_, Fingerprint(stage)};
   const auto start = std::chrono::steady_clock::now();
+  const double cpu_start = CpuSeconds();
   int exit_code = 0;
   try {
     StageResult result = stage.run(ctx);
@@ -247,6 +258,7 @@ int Session::Run(const StageDef& stage) {
   if (record.status != StageStatus::kDone)
     record.duration_s =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  record.cpu_s = CpuSeconds() - cpu_start;
   manifest_.stages[stage.name] = record;
   manifest_.Save(root_);
   fs::remove_all(tmp);

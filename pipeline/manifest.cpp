@@ -16,11 +16,17 @@ StageStatus StatusFromName(const std::string& name) {
 }
 
 nlohmann::json ToJson(const StageRecord& r) {
-  return {{"status", StatusName(r.status)}, {"fingerprint", r.fingerprint},
-          {"outputs", r.outputs},           {"started", r.started},
-          {"duration_s", r.duration_s},     {"peak_rss_mb", r.peak_rss_mb},
-          {"summary", r.summary},           {"error", r.error},
-          {"run_id", r.run_id},             {"input_runs", r.input_runs}};
+  return {{"status", StatusName(r.status)},
+          {"fingerprint", r.fingerprint},
+          {"outputs", r.outputs},
+          {"started", r.started},
+          {"duration_s", r.duration_s},
+          {"cpu_s", r.cpu_s},
+          {"peak_rss_mb", r.peak_rss_mb},
+          {"summary", r.summary},
+          {"error", r.error},
+          {"run_id", r.run_id},
+          {"input_runs", r.input_runs}};
 }
 
 StageRecord RecordFromJson(const nlohmann::json& j) {
@@ -30,6 +36,7 @@ StageRecord RecordFromJson(const nlohmann::json& j) {
   r.outputs = j.value("outputs", std::vector<std::string>{});
   r.started = j.value("started", "");
   r.duration_s = j.value("duration_s", 0.0);
+  r.cpu_s = j.value("cpu_s", 0.0);
   r.peak_rss_mb = j.value("peak_rss_mb", 0.0);
   r.summary = j.value("summary", nlohmann::json::object());
   r.error = j.value("error", "");
@@ -42,9 +49,12 @@ StageRecord RecordFromJson(const nlohmann::json& j) {
 
 std::string StatusName(StageStatus status) {
   switch (status) {
-    case StageStatus::kDone: return "done";
-    case StageStatus::kFailed: return "failed";
-    case StageStatus::kRunning: return "running";
+    case StageStatus::kDone:
+      return "done";
+    case StageStatus::kFailed:
+      return "failed";
+    case StageStatus::kRunning:
+      return "running";
   }
   return "running";
 }
@@ -57,7 +67,8 @@ Manifest Manifest::Load(const std::filesystem::path& workspace) {
   try {
     m.photos_dir = j.value("photos_dir", "");
     m.photos_listing = j.value("photos_listing", "");
-    for (const auto& [name, record] : j.at("stages").items()) m.stages[name] = RecordFromJson(record);
+    for (const auto& [name, record] : j.at("stages").items())
+      m.stages[name] = RecordFromJson(record);
   } catch (const nlohmann::json::exception& e) {
     throw InputError("the workspace manifest " + path.string() + " is damaged", e.what(),
                      "delete it to start the workspace afresh");

@@ -15,11 +15,14 @@ struct StageRecord {
   std::string fingerprint;
   std::vector<std::string> outputs;  // paths relative to WS
   std::string started;               // ISO 8601, UTC
-  double duration_s = 0;
+  double duration_s = 0;             // wall time
+  double cpu_s = 0;                  // CPU time (user + system) of handrig's threads and of the
+                                     // programs it ran: unlike duration_s, other work on the
+                                     // machine barely changes it
   double peak_rss_mb = 0;            // peak of handrig and of the programs it ran, so far
   nlohmann::json summary = nlohmann::json::object();  // the stage's counts, metrics, warnings
-  std::string error;                 // failed: the message shown to the user
-  std::string run_id;                // unique per run of the stage
+  std::string error;                                  // failed: the message shown to the user
+  std::string run_id;                                 // unique per run of the stage
   std::map<std::string, std::string> input_runs;  // input stage → its run_id when this one ran
 };
 

@@ -194,7 +194,14 @@ def main():
             stages = (run["manifest"] or {}).get("stages", {})
             return {s: stages[s]["duration_s"] for s in STAGES
                     if stages.get(s, {}).get("status") == "done"}
+        def done_cpu_seconds(run):
+            stages = (run["manifest"] or {}).get("stages", {})
+            return {s: stages[s]["cpu_s"] for s in STAGES
+                    if stages.get(s, {}).get("status") == "done" and "cpu_s" in stages[s]}
         per_run = [done_seconds(r) for r in c["runs"]]
+        cpu_per_run = [done_cpu_seconds(r) for r in c["runs"]]
+        cpu_times = {s: statistics.median([t[s] for t in cpu_per_run if s in t])
+                     for s in STAGES if any(s in t for t in cpu_per_run)}
         times = {s: statistics.median([t[s] for t in per_run if s in t])
                  for s in STAGES if any(s in t for t in per_run)}
         rss = [max((s.get("peak_rss_mb", 0) for s in r["manifest"]["stages"].values()), default=0)
@@ -203,6 +210,7 @@ def main():
         rows.append({"capture": name, "views": c["views"], "pose": c["pose"], "runs": len(c["runs"]),
                      "load": statistics.mean(loads) if loads else None,
                      "stage_seconds": times, "stage_seconds_run1": per_run[0],
+                     "stage_cpu_seconds": cpu_times,
                      "total_seconds": sum(times.values()),
                      "peak_rss_mb": max(rss, default=0), "eval": c["runs"][0]["eval"],
                      "sfm_summary": (c["runs"][0]["manifest"] or {}).get("stages", {}).get("sfm", {})
@@ -227,6 +235,20 @@ def main():
         cells += [fmt_value("{:.1f}", r["stage_seconds"].get(s)) for s in done_stages]
         cells += [f"{r['total_seconds']:.1f}", f"{r['peak_rss_mb']:.0f}"]
         lines.append("| " + " | ".join(cells) + " |")
+    cpu_stages = [s for s in STAGES if any(s in r["stage_cpu_seconds"] for r in rows)]
+    if cpu_stages:
+        lines += ["", "## CPU time per stage (s)", "",
+                  "User + system time of handrig's threads and of the programs it ran (COLMAP), medians "
+                  "over the runs. Other work on the machine changes it little, unlike the wall times "
+                  "above: for a stage that keeps every core busy, CPU s / cores is about its wall time "
+                  "on an idle machine.", ""]
+        header = ["capture"] + cpu_stages + ["total CPU s"]
+        lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+        for r in rows:
+            cpu = r["stage_cpu_seconds"]
+            cells = [r["capture"]] + [fmt_value("{:.1f}", cpu.get(s)) for s in cpu_stages]
+            cells.append(f"{sum(cpu.values()):.1f}")
+            lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Accuracy against ground truth", ""]
     header = ["capture"] + [m[2] for m in METRICS]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]

@@ -1,13 +1,16 @@
 // The driver's cache rules (DESIGN.md §3) on a toy three-stage pipeline that writes small files.
+#include "pipeline/driver.h"
+
 #include <gtest/gtest.h>
 
+#include <ctime>
 #include <fstream>
 #include <map>
 
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
-#include "pipeline/driver.h"
+#include "handrig/core/subprocess.h"
 #include "pipeline/manifest.h"
 #include "pipeline/stages.h"
 
@@ -26,7 +29,10 @@ void WriteText(const fs::path& path, const std::string& text) {
 
 StageTable ToyStages() {
   return StageTable({
-      {"ingest", 1, {}, {"a.txt"},
+      {"ingest",
+       1,
+       {},
+       {"a.txt"},
        [](StageContext& ctx) {
          ++g_runs["ingest"];
          int photos = 0;
@@ -35,28 +41,41 @@ StageTable ToyStages() {
          return StageResult{{{"photos", photos}}, "ok"};
        },
        /*reads_photos=*/true},
-      {"features", 1, {"ingest"}, {"b/x.txt"},
+      {"features",
+       1,
+       {"ingest"},
+       {"b/x.txt"},
        [](StageContext& ctx) {
          ++g_runs["features"];
          WriteText(ctx.Out("b/x.txt"), ReadFile(ctx.In("a.txt")) + "+features");
          return StageResult{};
        }},
-      {"matching", 1, {"features"}, {"c.txt"},
+      {"matching",
+       1,
+       {"features"},
+       {"c.txt"},
        [](StageContext& ctx) {
          ++g_runs["matching"];
          WriteText(ctx.Out("c.txt"), "partial");
-         if (g_fail_matching) throw Error("toy failure", "because the test said so", "fix the test");
+         if (g_fail_matching)
+           throw Error("toy failure", "because the test said so", "fix the test");
          WriteText(ctx.Out("c.txt"), ReadFile(ctx.In("b/x.txt")) + "+matching");
          return StageResult{};
        }},
       {"sfm", 1, {"matching"}, {"d.txt"}, {}},  // not implemented
-      {"undistort", 1, {"sfm"}, {"e.txt"},       // needs a stage that is not implemented
+      {"undistort",
+       1,
+       {"sfm"},
+       {"e.txt"},  // needs a stage that is not implemented
        [](StageContext& ctx) {
          ++g_runs["undistort"];
          WriteText(ctx.Out("e.txt"), "e");
          return StageResult{};
        }},
-      {"keypoints2d", 1, {"features"}, {"f.txt"},  // independent of it: runs
+      {"keypoints2d",
+       1,
+       {"features"},
+       {"f.txt"},  // independent of it: runs
        [](StageContext& ctx) {
          ++g_runs["keypoints2d"];
          WriteText(ctx.Out("f.txt"), "f");
@@ -211,6 +230,42 @@ TEST_F(DriverTest, UnknownStageAndBadOptionAreInputErrors) {
   bad.photos_dir = root_ / "no_such_folder";
   EXPECT_THROW(Run(bad), InputError);
   EXPECT_FALSE(fs::exists(options_.workspace / "manifest.json"));
+}
+
+// The record's cpu_s counts the stage's own threads and the programs it runs; a stage on one
+// thread cannot use more CPU than wall time.
+TEST_F(DriverTest, RecordsTheCpuTimeOfTheStageAndOfItsPrograms) {
+  const StageTable busy({
+      {"ingest",
+       1,
+       {},
+       {"a.txt"},
+       [](StageContext& ctx) {
+         const std::clock_t start = std::clock();
+         volatile double x = 0;
+         while (std::clock() - start < CLOCKS_PER_SEC / 4) x = x + 1;
+         WriteText(ctx.Out("a.txt"), "a");
+         return StageResult{};
+       },
+       /*reads_photos=*/true},
+      {"features",
+       1,
+       {"ingest"},
+       {"b.txt"},
+       [](StageContext& ctx) {
+         const ProcessResult r = RunProcess(
+             {"awk", "BEGIN { for (i = 0; i < 2e7; i++) s += i; print s }"}, ctx.log_file);
+         RequireSuccess(r, "awk", "", ctx.log_file);
+         WriteText(ctx.Out("b.txt"), "b");
+         return StageResult{};
+       }},
+  });
+  ASSERT_EQ(RunPipeline(busy, options_), 0);
+  const Manifest m = LoadManifest();
+  const StageRecord& own = *m.Find("ingest");
+  EXPECT_GE(own.cpu_s, 0.25);
+  EXPECT_LE(own.cpu_s, own.duration_s + 0.05);
+  EXPECT_GE(m.Find("features")->cpu_s, 0.1);  // awk's loop, about a second
 }
 
 }  // namespace
