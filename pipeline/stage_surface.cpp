@@ -195,6 +195,13 @@ StageResult RunMeshStage(StageContext& ctx) {
   for (const auto& plane : segment.at("planes"))
     input.support_planes.push_back(CutPlaneFromJson(plane));
   input.views = std::move(views);
+  if (options.tube_prior) {
+    // The finger bones' directions and extents for the tube prior (same world frame and units).
+    const ScaledJoints joints = ReadJoints3d(ctx.In("keypoints/joints3d.json"));
+    input.joints.resize(kNumHandJoints);
+    for (int j = 0; j < kNumHandJoints; ++j)
+      if (joints.joints.confidence[j] > 0) input.joints[j] = joints.joints.position[j];
+  }
 
   MeshSummary summary;
   const TriangleMesh mesh = ReconstructHandMesh(input, options, &summary);
@@ -206,6 +213,9 @@ StageResult RunMeshStage(StageContext& ctx) {
                             summary.final.faces, summary.final.components,
                             summary.final.watertight ? "watertight" : "NOT watertight",
                             summary.final.genus, summary.volume_ml);
+  if (options.tube_prior)
+    result.line +=
+        fmt::format(", {}/{} finger tubes", summary.tube_bones_used, summary.tube_bones.size());
   return result;
 }
 

@@ -17,6 +17,7 @@
 #include "handrig/geometry/marching_cubes.h"
 #include "free_space.h"
 #include "mask_hull.h"
+#include "tube_prior.h"
 
 namespace handrig {
 namespace {
@@ -222,7 +223,7 @@ class NearSamples {
 };
 
 // Which part of the bound made a grid point outside.
-enum class BoundTerm { kNone, kBox, kPlane, kMask, kFreeSpace };
+enum class BoundTerm { kNone, kBox, kPlane, kMask, kFreeSpace, kTube };
 
 // Signed distance (> 0 outside) to the region the hand may occupy: in front of the support planes,
 // distal of the wrist cut, inside the mask hull (by more than the margin), outside the space the
@@ -233,6 +234,7 @@ struct HandBound {
   const mesh_internal::MaskHull* hull = nullptr;
   double hull_margin = 0;
   const mesh_internal::FreeSpace* free_space = nullptr;
+  const mesh_internal::TubePrior* tube = nullptr;  // the fingers' tubes
   // Where a point was seen the points decide, not the masks or the depth maps: a mask error (a
   // finger missed in two views) or a depth map bleeding the table into a finger's edge must not
   // punch a tunnel through observed surface. The carving acts on the space that no point
@@ -251,13 +253,17 @@ struct HandBound {
         if (d > 0) t = BoundTerm::kPlane;
       }
     }
-    if (d <= 0 && (hull || free_space)) {
+    if (d <= 0 && (hull || free_space || tube)) {
       const double h = hull ? hull->SignedDistance(p) - hull_margin : mesh_internal::kNotCarved;
       const double f = free_space ? free_space->SignedDistance(p) : mesh_internal::kNotCarved;
-      const double carve = std::max(h, f);
+      const double u = tube ? tube->SignedDistance(p) : mesh_internal::kNotCarved;
+      const double carve = std::max({h, f, u});
       if (carve > d && !(seen && seen->Any(p))) {
         d = carve;
-        if (d > 0) t = f >= h ? BoundTerm::kFreeSpace : BoundTerm::kMask;
+        if (d > 0)
+          t = u >= std::max(h, f) ? BoundTerm::kTube
+              : f >= h            ? BoundTerm::kFreeSpace
+                                  : BoundTerm::kMask;
       }
     }
     if (term) *term = t;
@@ -306,7 +312,7 @@ double PoissonScale(double spacing, const std::vector<double>& probes) {
 
 // Grid points inside the Poisson surface that the bound set outside, by the part that did it.
 struct BoundCounts {
-  size_t by_masks = 0, by_free_space = 0, by_planes_or_box = 0;
+  size_t by_masks = 0, by_free_space = 0, by_tube = 0, by_planes_or_box = 0;
 };
 
 // The meshed function max(Poisson, bound) on a grid of `voxel` (model units, < 0 inside). The
@@ -338,6 +344,7 @@ mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound
           if (d < 0 && b > 0) {
             c.by_masks += term == BoundTerm::kMask;
             c.by_free_space += term == BoundTerm::kFreeSpace;
+            c.by_tube += term == BoundTerm::kTube;
             c.by_planes_or_box += term == BoundTerm::kPlane || term == BoundTerm::kBox;
           }
           d = std::max(d, b);
@@ -348,6 +355,7 @@ mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound
   for (const BoundCounts& c : slab_counts) {
     counts->by_masks += c.by_masks;
     counts->by_free_space += c.by_free_space;
+    counts->by_tube += c.by_tube;
     counts->by_planes_or_box += c.by_planes_or_box;
   }
   return g;
@@ -384,6 +392,37 @@ TriangleMesh ExtractSurface(const mesh_internal::ValueGrid& g) {
       g.origin,
       g.origin + (Eigen::Vector3d(g.n[0], g.n[1], g.n[2]).array() - 1.001).matrix() * g.voxel);
   return MarchingCubes(field, box, g.voxel);
+}
+
+// The tube prior from the joints and the samples, its fits reported in the summary.
+mesh_internal::TubePrior MakeTubePrior(const std::vector<std::optional<Eigen::Vector3d>>& joints,
+                                       const Samples& samples, const MeshOptions& options,
+                                       double mm, MeshSummary* summary) {
+  mesh_internal::TubeParams params;
+  params.margin = options.tube_margin_mm * mm;
+  params.search_radius = 20 * mm;  // a finger's radius (<= 15 mm) and the joints' ~6 mm error
+  params.min_radius = 3 * mm;
+  params.max_radius = 15 * mm;
+  params.max_rms = options.tube_max_rms_mm * mm;
+  // Inliers of the circle fit: MVS noise after voxel averaging (~0.3-0.5 mm) and a finger's
+  // section being no perfect circle. Wider (2-2.4 mm) takes the web and the palm's edge in near
+  // the MCP joints and biases the proximal bones' fits (tests/mesh/tube_prior_test).
+  params.inlier = 1.6 * mm;
+  params.min_arc_deg = options.tube_min_arc_deg;
+  mesh_internal::TubePrior tube(joints, samples.points, samples.normals, params);
+  std::string skipped;
+  for (const mesh_internal::TubeFit& f : tube.fits()) {
+    summary->tube_bones.push_back(
+        {f.name, f.samples, f.inliers, f.radius / mm, f.rms / mm, f.arc_deg, f.skipped});
+    spdlog::debug("mesh: tube {}: {} samples, {} inliers, r/rms {:.2f}/{:.2f} mm, arc {:.0f} deg{}",
+                  f.name, f.samples, f.inliers, f.radius / mm, f.rms / mm, f.arc_deg,
+                  f.skipped.empty() ? "" : ": skipped, " + f.skipped);
+    if (!f.skipped.empty())
+      skipped += (skipped.empty() ? "" : ", ") + f.name + " (" + f.skipped + ")";
+  }
+  summary->tube_bones_used = tube.num_used();
+  if (!skipped.empty()) summary->warnings.push_back("tube prior skipped " + skipped);
+  return tube;
 }
 
 bool SameTopology(const MeshStats& a, const MeshStats& b) {
@@ -544,8 +583,15 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
     summary.freespace_views = free_space->num_views();
     if (free_space->num_views() > 0) bound.free_space = &*free_space;
   }
+  std::optional<mesh_internal::TubePrior> tube;
+  if (options.tube_prior && !in.joints.empty()) {
+    tube = MakeTubePrior(in.joints, samples, options, mm, &summary);
+    if (tube->num_used() > 0) bound.tube = &*tube;
+  } else if (options.tube_prior) {
+    summary.warnings.push_back("tube prior: no joints given, not applied");
+  }
   std::optional<NearSamples> seen;
-  if (bound.hull || bound.free_space) {
+  if (bound.hull || bound.free_space || bound.tube) {
     seen.emplace(samples.points, 2 * spacing);
     bound.seen = &*seen;
   }
@@ -560,6 +606,7 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   summary.grid_points = grid.size();
   summary.mask_carved_points = counts.by_masks;
   summary.freespace_carved_points = counts.by_free_space;
+  summary.tube_carved_points = counts.by_tube;
   summary.seconds_poisson = Seconds(t);
   t = Clock::now();
   const auto topology = mesh_internal::MakeBallTopology(&grid, static_cast<float>(0.5 * voxel),
@@ -581,12 +628,13 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   summary.raw_faces = mesh.faces.size();
   spdlog::info(
       "mesh: Poisson on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
-      "{} inside Poisson carved by masks, {} by the free space of {} depth maps ({:.1f} s); {} "
-      "inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, {:.1f} s) -> {} "
-      "faces",
+      "{} inside Poisson carved by masks, {} by the free space of {} depth maps, {} by {} finger "
+      "tubes ({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, "
+      "{:.1f} s) -> {} faces",
       summary.poisson_points, summary.cap_points, summary.carved_samples, summary.carve_views,
       summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
-      summary.freespace_carved_points, summary.freespace_views, summary.seconds_poisson,
+      summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,
+      summary.tube_bones_used, summary.seconds_poisson,
       summary.raw_components,
       summary.cavities_filled, summary.handles_cut, summary.cut_voxels, summary.seconds_topology,
       summary.raw_faces);
@@ -640,6 +688,21 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   return mesh;
 }
 
+namespace {
+nlohmann::json TubeBonesJson(const std::vector<MeshSummary::TubeBone>& bones) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const auto& b : bones)
+    out.push_back({{"name", b.name},
+                   {"samples", b.samples},
+                   {"inliers", b.inliers},
+                   {"radius_mm", b.radius_mm},
+                   {"rms_mm", b.rms_mm},
+                   {"arc_deg", b.arc_deg},
+                   {"skipped", b.skipped}});
+  return out;
+}
+}  // namespace
+
 nlohmann::json ToJson(const MeshSummary& s) {
   return {{"method", s.method},
           {"input_points", s.input_points},
@@ -652,6 +715,9 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"freespace_views", s.freespace_views},
           {"mask_carved_points", s.mask_carved_points},
           {"freespace_carved_points", s.freespace_carved_points},
+          {"tube_carved_points", s.tube_carved_points},
+          {"tube_bones_used", s.tube_bones_used},
+          {"tube_bones", TubeBonesJson(s.tube_bones)},
           {"grid_points", s.grid_points},
           {"dropped_voxels", s.dropped_voxels},
           {"cavities_filled", s.cavities_filled},

@@ -23,6 +23,14 @@ void MeshOptions::Describe(Fields& f) {
     "free-space carving: a point must be this far in front of a view's depth, mm");
   f("freespace_depth_downsample", freespace_depth_downsample,
     "depth maps are min-pooled by this factor when loaded for free-space carving (memory)");
+  f("tube_prior", tube_prior,
+    "unseen space under a finger outside its fitted tube is not hand (needs keypoints3d)");
+  f("tube_margin_mm", tube_margin_mm, "tube prior: carve beyond the fitted radius plus this, mm");
+  f("tube_max_rms_mm", tube_max_rms_mm,
+    "tube prior: a bone whose circle-fit inliers (within 1.6 mm) have a larger RMS is skipped, "
+    "mm (0.92: spread evenly over that band)");
+  f("tube_min_arc_deg", tube_min_arc_deg,
+    "tube prior: a bone whose samples cover less arc about its axis is skipped, degrees");
 }
 
 void MeshOptions::Check() const {
@@ -46,6 +54,11 @@ void MeshOptions::Check() const {
           "in [0, 20]");
   Require(freespace_depth_downsample >= 1 && freespace_depth_downsample <= 8,
           "mesh.freespace_depth_downsample", "in [1, 8]");
+  Require(tube_margin_mm >= 0 && tube_margin_mm <= 10, "mesh.tube_margin_mm", "in [0, 10]");
+  Require(tube_max_rms_mm > 0 && tube_max_rms_mm < 1.6, "mesh.tube_max_rms_mm",
+          "in (0, 1.6) (the fit's inlier distance)");
+  Require(tube_min_arc_deg >= 30 && tube_min_arc_deg <= 360, "mesh.tube_min_arc_deg",
+          "in [30, 360]");
 }
 
 }  // namespace handrig

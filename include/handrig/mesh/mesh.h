@@ -36,9 +36,13 @@
 //     sample lies within 2 sample spacings (where points were seen, they decide), outside the
 //     mask hull or in free space (mesh/free_space.h): in front of the depth map's surface (hand,
 //     table or backdrop) by more than freespace_margin_mm in at least freespace_min_views views,
-//     the hand's samples splatted into each map first so that no view carves behind them. The
-//     masks carve the unseen palm's bulge; the free space the webs between the fingers that the
-//     cameras saw the table through;
+//     the hand's samples splatted into each map first so that no view carves behind them, or
+//     (tube_prior, with joints) outside a finger's tube (mesh/tube_prior.h: per finger bone a
+//     circle fitted to the samples around the bone's axis, the axis direction from the joints;
+//     carved beyond the fitted radius + tube_margin_mm, in the bone's slab, where that finger is
+//     the nearest part of the hand). The masks carve the unseen palm's bulge; the free space the
+//     webs between the fingers that the cameras saw the table through; the tubes the curtain
+//     under the fingers that no camera saw;
 //  6. topology on the grid (mesh/grid_topology.h): the largest inside component only, cavities
 //     filled, then the inside grown from its deepest voxel by simple voxels only, deepest first:
 //     what the growth cannot add without closing a loop is set outside, so every handle is cut
@@ -63,6 +67,18 @@
 // cut 39 -> 60, middle-ring apart (eval) 0.88 -> 0.93; hand24 mean 2.185 -> 2.177 mm, F@1 0.500 -> 0.497, ring-pinky apart 0.93 ->
 // 0.95: no measurable accuracy change (on hand24 the free space carves 6 k grid points more than
 // the masks alone, 323.6 k against 317.6 k).
+// Tube prior (tube_prior, default off; tests/mesh/tube_prior_test: two fingers and a palm on a
+// table, seen from above: 317 mm^3 of the crevices under the fingers filled -> 0, error along the
+// fingers mean 0.72 -> 0.39 mm, max 5.07 -> 1.84 mm). Measured with the defaults (mesh, then
+// skeleton, against GT; all 14 bones fitted on both, inlier RMS <= 0.82 mm): spread25 mean 2.054
+// -> 1.616 mm, p95 7.25 -> 6.34, completeness@1 0.573 -> 0.629, F@1 0.530 -> 0.604, finger
+// separation min 0.86 -> 0.95, MPJPE 4.51 -> 4.05 mm; hand24 mean 2.177 -> 1.667, p95 7.56 ->
+// 6.16, completeness@1 0.533 -> 0.595, F@1 0.497 -> 0.576, separation 0.80 -> 0.95, MPJPE 4.53 ->
+// 3.94. Off by default because the Hausdorff distance did not improve: it is set at the wrist
+// cap, which the prior does not touch (spread25 21.68 both, hand24 21.51 -> 21.59). The palm's
+// edge and the thumb's base (CMC-MCP) are left alone: under the MCP knuckles the curtain stays
+// (extending the proximal bones' slabs 30 % toward the palm changed nothing: the palm is the
+// nearer part there).
 // Handles are always cut, never filled: a pinhole through a thin sheet becomes a slit to the
 // sheet's edge rather than a filled hole.
 // Where fingers really touch (a loop in GT too) the loop is cut all the same, at its weakest
@@ -113,6 +129,13 @@ struct MeshOptions {
   int freespace_min_views = 2;       // 0: no free-space carving
   double freespace_margin_mm = 1;    // along the view's z; ~3x the MVS depth noise
   int freespace_depth_downsample = 2;  // the stage wrapper min-pools the depth maps by this
+  // Finger tube prior (needs MeshInput::joints, mesh/tube_prior.h): unseen space in a finger
+  // bone's slab, nearer to its fitted axis than to any other hand part and farther from it than
+  // the fitted radius + tube_margin_mm, is not hand (the curtain under the fingers).
+  bool tube_prior = false;
+  double tube_margin_mm = 1.5;    // beyond the fitted radius
+  double tube_max_rms_mm = 0.9;   // circle fits with a larger inlier RMS are skipped (< 1.6)
+  double tube_min_arc_deg = 120;  // ... or whose inliers cover less arc about the axis
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
@@ -154,6 +177,10 @@ struct MeshInput {
   // Views with hand masks: the surface is kept inside the masks (visual hull, see
   // MeshOptions::carve_min_views). Empty: no carving.
   std::vector<MeshView> views = {};
+  // The 21 hand joints (MediaPipe order, core/hand_joints.h; world, model units; empty optional
+  // where missing), for the tube prior: only the bones' directions and extents are used. Empty:
+  // no tube prior.
+  std::vector<std::optional<Eigen::Vector3d>> joints = {};
 };
 
 // Topology and size of a triangle mesh (by vertex indices; no welding).
@@ -180,6 +207,16 @@ struct MeshSummary {
   int freespace_views = 0;    // views whose depth map bounds the surface (some valid depth)
   size_t mask_carved_points = 0;       // grid points inside Poisson set outside by the masks
   size_t freespace_carved_points = 0;  // ... by the free space (the larger of the two decides)
+  size_t tube_carved_points = 0;       // ... by the finger tube prior
+  // Per finger bone tried by the tube prior: the fit, and why it was skipped (empty: used).
+  struct TubeBone {
+    std::string name;
+    size_t samples = 0, inliers = 0;
+    double radius_mm = 0, rms_mm = 0, arc_deg = 0;
+    std::string skipped;
+  };
+  std::vector<TubeBone> tube_bones;
+  int tube_bones_used = 0;
   size_t grid_points = 0;     // points of the sampled implicit function
   int raw_components = 0;     // 6-components of the grid's inside set (1 kept)
   size_t dropped_voxels = 0;  // inside voxels of the others
