@@ -70,10 +70,11 @@ StageResult RunKeypoints2dStage(StageContext& ctx) {
     (image.hands[0].handedness == Handedness::kLeft ? left : right) += 1;
   }
   if (with_hand == 0)
-    throw Error("no hand was found in any of the " + std::to_string(images.size()) + " photos",
-                "the MediaPipe palm detector found no palm in any undistorted image",
-                "photograph the whole hand, open and filling a good part of the frame, in even "
-                "light against a contrasting background; see keypoints/overlays/");
+    throw InputError("no hand was found in any of the " + std::to_string(images.size()) + " photos",
+                     "the MediaPipe palm detector found no palm in any undistorted image "
+                     "(WS/dense/images)",
+                     "photograph the whole hand, open and filling a good part of the frame, in "
+                     "even light against a contrasting background");
   WriteJson(ctx.Out("keypoints/2d.json"), ToJson(images));
 
   const double per_view = seconds / std::max<size_t>(1, images.size());

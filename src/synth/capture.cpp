@@ -82,6 +82,7 @@ void SynthOptions::Describe(Fields& f) {
   f("rotated_fraction", rotated_fraction, "share of photos stored with EXIF orientation 6");
   f("no_hand_fraction", no_hand_fraction, "share of photos panned away: no hand in frame");
   f("second_hand", second_hand, "the other hand, flat, on the table beside the scanned one");
+  f("hand_in_scene", hand_in_scene, "false: no hand at all (photos of something else)");
   f("antialias", antialias, "samples per pixel and axis");
   f("shadows", shadows, "soft key-light shadows");
   f("focal_35mm", focal_35mm, "35 mm equivalent focal length, mm");
@@ -313,7 +314,8 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
   hand_options.voxel_mm = options.mesh_voxel_mm;
   const SynthScene scene(
       BuildHand(hand_options), static_cast<uint32_t>(options.seed),
-      options.second_hand ? std::optional<HandModel>(OtherHand(hand_options)) : std::nullopt);
+      options.second_hand ? std::optional<HandModel>(OtherHand(hand_options)) : std::nullopt,
+      options.hand_in_scene);
   SynthSummary summary;
   summary.mesh_seconds = SecondsSince(start);
   summary.hand_vertices = scene.hand().mesh.vertices.size();
@@ -339,12 +341,12 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
     if (options.write_depth)
       WriteColmapMap(out_dir / "gt" / "depth" / (stem + ".bin"), rendered.depth);
     const double coverage = cv::countNonZero(rendered.mask) / double(rendered.mask.total());
-    if (view.hand_in_frame) {
+    if (view.hand_in_frame && options.hand_in_scene) {
       summary.mean_hand_coverage += coverage;
       summary.min_hand_coverage = std::min(summary.min_hand_coverage, coverage);
     } else {
       ++summary.views_without_hand;
-      HR_CHECK(coverage == 0, "a view panned away from the hand still shows it");
+      HR_CHECK(coverage == 0, "a view without the hand still shows it");
     }
     summary.rotated_views += view.stored_rotated;
     summary.views_with_second_hand += SecondHandInFrame(scene, rig.camera, view.cam_from_world);
@@ -356,8 +358,10 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
 
   const std::filesystem::path gt = out_dir / "gt";
   WriteSparseModelText(gt, RigToSparseModel(rig));
-  WritePlyMesh(gt / "hand_mesh.ply", scene.hand().mesh);
-  WriteJson(gt / "joints.json", JointsToJson(scene.hand()));
+  if (options.hand_in_scene) {
+    WritePlyMesh(gt / "hand_mesh.ply", scene.hand().mesh);
+    WriteJson(gt / "joints.json", JointsToJson(scene.hand()));
+  }
   WriteFileAtomic(gt / "README.txt", kReadme);
   summary.views = options.views;
   summary.width = options.width;

@@ -106,16 +106,19 @@ Lighting MakeLighting(uint32_t seed) {
 
 }  // namespace
 
-SynthScene::SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> other_hand)
+SynthScene::SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> other_hand,
+                       bool hand_in_scene)
     : hand_(std::move(hand)),
       seed_(seed),
       skin_(hand_, seed),
       other_hand_(std::move(other_hand)),
       caster_({}, {}) {
   MeshBuilder mesh;
-  mesh.vertices = hand_.mesh.vertices;
-  mesh.faces = hand_.mesh.faces;
-  mesh.ids.assign(hand_.mesh.faces.size(), static_cast<uint32_t>(SceneSurface::kHand));
+  if (hand_in_scene) {
+    mesh.vertices = hand_.mesh.vertices;
+    mesh.faces = hand_.mesh.faces;
+    mesh.ids.assign(hand_.mesh.faces.size(), static_cast<uint32_t>(SceneSurface::kHand));
+  }
   size_t other_first_vertex = 0;
   if (other_hand_) {
     other_skin_.emplace(*other_hand_, seed);
@@ -128,12 +131,13 @@ SynthScene::SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> o
     AddSleeve(*other_hand_, &mesh);
   }
   mesh.Box({-0.7f, -0.45f, -0.03f}, {0.7f, 0.55f, 0.0f}, SceneSurface::kTable, false);
-  AddSleeve(hand_, &mesh);
+  if (hand_in_scene) AddSleeve(hand_, &mesh);
   mesh.Box({-2.2f, -2.0f, -0.75f}, {2.2f, 2.6f, 1.7f}, SceneSurface::kRoom, true);
   vertices_ = mesh.vertices;
   faces_ = mesh.faces;
   normals_.assign(vertices_.size(), Eigen::Vector3f::Zero());
-  std::copy(hand_.mesh.normals.begin(), hand_.mesh.normals.end(), normals_.begin());
+  if (hand_in_scene)
+    std::copy(hand_.mesh.normals.begin(), hand_.mesh.normals.end(), normals_.begin());
   if (other_hand_)
     std::copy(other_hand_->mesh.normals.begin(), other_hand_->mesh.normals.end(),
               normals_.begin() + static_cast<long>(other_first_vertex));

@@ -148,6 +148,11 @@ for i in $(seq 0 9); do cp "${files[$i]}" "$tmp/half/"; done
 cp "$tmp/noise"/*.png "$tmp/half/"
 expect_exit2 "half the photos unrelated" "only [0-9]+ of 20 photos could be placed" "$tmp/half"
 check "the unplaced photos are named" grep -q "noise_03.png" "$tmp/bad.log"
+# Photos of something that is not a hand (the synthetic table and newspaper without the hand):
+# they register, and the keypoints stage says what is wrong.
+"$handrig" synth "$tmp/no_hand" --views 12 --size 640x480 --set hand_in_scene=false \
+  --set write_depth=false >"$tmp/no_hand.log" 2>&1
+expect_exit2 "photos of no hand" "no hand was found in any of the 12 photos" "$tmp/no_hand/images"
 
 echo "$passed passed, $failures failed"
 test $failures -eq 0

@@ -83,8 +83,9 @@ TEST(Synth, ViewsWithoutTheHandArePannedAwayFromIt) {
   for (size_t i = 0; i < rig.views.size(); ++i) {
     const SynthView& view = rig.views[i];
     // Same place as without panning: only the direction changes.
-    EXPECT_LT((CameraCenter(view.cam_from_world) - CameraCenter(all.views[i].cam_from_world)).norm(),
-              1e-9);
+    EXPECT_LT(
+        (CameraCenter(view.cam_from_world) - CameraCenter(all.views[i].cam_from_world)).norm(),
+        1e-9);
     if (view.hand_in_frame) continue;
     ++without;
     // Points of a 0.14 m sphere around the target are all outside the image (or behind).
@@ -197,6 +198,28 @@ TEST_F(CaptureTest, DisplayOrientationMatchesTheGroundTruthCamera) {
 
 TEST_F(CaptureTest, RefusesToOverwrite) {
   EXPECT_THROW(GenerateCapture(TinyOptions(), *dir_), InputError);
+}
+
+// Photos of something that is not a hand: the same table and cameras, no hand pixel anywhere.
+TEST(Synth, SceneWithoutTheHandHasNoHandPixelsAndNoHandGroundTruth) {
+  const std::filesystem::path dir = TempDir("synth_no_hand");
+  SynthOptions options = TinyOptions();
+  options.views = 3;
+  options.hand_in_scene = false;
+  options.write_depth = false;
+  const SynthSummary summary = GenerateCapture(options, dir);
+  EXPECT_EQ(summary.views_without_hand, 3);
+  for (int i = 0; i < 3; ++i) {
+    const std::string stem = "view_00" + std::to_string(i);
+    const cv::Mat mask =
+        cv::imread((dir / "gt" / "masks" / (stem + ".png")).string(), cv::IMREAD_GRAYSCALE);
+    ASSERT_FALSE(mask.empty());
+    EXPECT_EQ(cv::countNonZero(mask), 0) << stem;
+    EXPECT_FALSE(ReadImage(dir / "images" / (stem + ".jpg")).empty());
+  }
+  EXPECT_FALSE(std::filesystem::exists(dir / "gt" / "hand_mesh.ply"));
+  EXPECT_FALSE(std::filesystem::exists(dir / "gt" / "joints.json"));
+  EXPECT_TRUE(std::filesystem::exists(dir / "gt" / "images.txt"));
 }
 
 }  // namespace

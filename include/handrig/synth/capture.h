@@ -31,11 +31,16 @@ struct SynthOptions {
   double radial_distortion = 0.0;        // SIMPLE_RADIAL k of the lens (0: none)
   double rotated_fraction = 0.25;        // share of photos stored with EXIF orientation 6
   double no_hand_fraction = 0;           // share of photos panned away: no hand in frame
-  bool second_hand = false;  // the other hand, flat, on the table 0.42 m (x scale) to the thumb side
-  int antialias = 2;                     // samples per pixel and axis
-  bool shadows = true;                   // soft shadows of the key light
-  double focal_35mm = 26;                // 35 mm equivalent focal length (EXIF), mm
-  double focal_length_mm = 4.3;          // true focal length written to EXIF, mm
+  bool second_hand =
+      false;  // the other hand, flat, on the table 0.42 m (x scale) to the thumb side
+  // false: the scene without the hand (table, newspaper, room; the cameras aim where it would be),
+  // photos of something that is not a hand for the bad-input tests; gt/ then has no hand mesh
+  // and no joints, and every mask is empty.
+  bool hand_in_scene = true;
+  int antialias = 2;                               // samples per pixel and axis
+  bool shadows = true;                             // soft shadows of the key light
+  double focal_35mm = 26;                          // 35 mm equivalent focal length (EXIF), mm
+  double focal_length_mm = 4.3;                    // true focal length written to EXIF, mm
   double min_distance = 0.35, max_distance = 0.5;  // camera to hand centre, m
   int rings = 3;               // camera rings (2 or 3: elevations 30/50/70 degrees)
   int jpeg_quality = 92;       // 1..100
@@ -79,9 +84,9 @@ struct SynthSummary {
   int width = 0, height = 0;
   double focal_px = 0;
   size_t hand_vertices = 0, hand_triangles = 0;
-  double mean_hand_coverage = 0;  // mean fraction of mask pixels per view
-  double min_hand_coverage = 0;   // over the views with the hand in frame
-  int views_without_hand = 0;     // panned away (no_hand_fraction)
+  double mean_hand_coverage = 0;   // mean fraction of mask pixels per view
+  double min_hand_coverage = 0;    // over the views with the hand in frame
+  int views_without_hand = 0;      // panned away (no_hand_fraction)
   int views_with_second_hand = 0;  // with part of the second hand in frame (second_hand)
   double mesh_seconds = 0, render_seconds = 0, total_seconds = 0;
 };

@@ -38,7 +38,10 @@ struct Lighting {
 class SynthScene {
  public:
   // `other_hand`: a second hand somewhere on the table, with its own sleeve (optional).
-  SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> other_hand = std::nullopt);
+  // `hand_in_scene` false: neither `hand` nor its sleeve is in the scene (it still sets where the
+  // cameras look, HandCentre).
+  SynthScene(HandModel hand, uint32_t seed, std::optional<HandModel> other_hand = std::nullopt,
+             bool hand_in_scene = true);
   SynthScene(const SynthScene&) = delete;  // the skin texture refers to hand_
   SynthScene& operator=(const SynthScene&) = delete;
 
