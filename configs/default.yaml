@@ -23,7 +23,7 @@ mvs:
   num_best_views: 3         # multi-view cost over the best K sources
   roi: hand                 # only around the 2D hand keypoints (full: the whole image)
 mesh:
-  tube_prior: false         # fingers as fitted tubes bound the unseen space under them (see mesh.h)
+  tube_prior: true          # fingers as fitted tubes bound the unseen space under them (see mesh.h)
   tube_margin_mm: 1.5       # the tube prior carves beyond the fitted radius plus this
 texture:
   atlas_size: 4096          # largest atlas side, texels (smaller when the hand needs fewer)

@@ -274,6 +274,7 @@ TEST(ReconstructHandMesh, TubePriorOpensTheCrevicesUnderTheFingers) {
   MeshInput input{c.points, no_visibility, no_centres, std::nullopt, 1, {table}};
   input.joints = c.joints;
   MeshOptions options;
+  options.tube_prior = false;
   MeshSummary plain, tubed;
   const TriangleMesh without = ReconstructHandMesh(input, options, &plain);
   options.tube_prior = true;

@@ -67,15 +67,16 @@
 // cut 39 -> 60, middle-ring apart (eval) 0.88 -> 0.93; hand24 mean 2.185 -> 2.177 mm, F@1 0.500 -> 0.497, ring-pinky apart 0.93 ->
 // 0.95: no measurable accuracy change (on hand24 the free space carves 6 k grid points more than
 // the masks alone, 323.6 k against 317.6 k).
-// Tube prior (tube_prior, default off; tests/mesh/tube_prior_test: two fingers and a palm on a
+// Tube prior (tube_prior, on by default; tests/mesh/tube_prior_test: two fingers and a palm on a
 // table, seen from above: 317 mm^3 of the crevices under the fingers filled -> 0, error along the
 // fingers mean 0.72 -> 0.39 mm, max 5.07 -> 1.84 mm). Measured with the defaults (mesh, then
 // skeleton, against GT; all 14 bones fitted on both, inlier RMS <= 0.82 mm): spread25 mean 2.054
 // -> 1.616 mm, p95 7.25 -> 6.34, completeness@1 0.573 -> 0.629, F@1 0.530 -> 0.604, finger
 // separation min 0.86 -> 0.95, MPJPE 4.51 -> 4.05 mm; hand24 mean 2.177 -> 1.667, p95 7.56 ->
 // 6.16, completeness@1 0.533 -> 0.595, F@1 0.497 -> 0.576, separation 0.80 -> 0.95, MPJPE 4.53 ->
-// 3.94. Off by default because the Hausdorff distance did not improve: it is set at the wrist
-// cap, which the prior does not touch (spread25 21.68 both, hand24 21.51 -> 21.59). The palm's
+// 3.94; spread50 mean 2.125 -> 1.613, F@1 0.514 -> 0.613. The Hausdorff distance does not move
+// (spread25 21.68 both, hand24 21.51 -> 21.59): it is set at the wrist cap, which the prior does
+// not touch. The palm's
 // edge and the thumb's base (CMC-MCP) are left alone: under the MCP knuckles the curtain stays
 // (extending the proximal bones' slabs 30 % toward the palm changed nothing: the palm is the
 // nearer part there).
@@ -132,7 +133,7 @@ struct MeshOptions {
   // Finger tube prior (needs MeshInput::joints, mesh/tube_prior.h): unseen space in a finger
   // bone's slab, nearer to its fitted axis than to any other hand part and farther from it than
   // the fitted radius + tube_margin_mm, is not hand (the curtain under the fingers).
-  bool tube_prior = false;
+  bool tube_prior = true;
   double tube_margin_mm = 1.5;    // beyond the fitted radius
   double tube_max_rms_mm = 0.9;   // circle fits with a larger inlier RMS are skipped (< 1.6)
   double tube_min_arc_deg = 120;  // ... or whose inliers cover less arc about the axis
