@@ -12,6 +12,7 @@
 #include "handrig/geometry/mesh_distance.h"
 #include "handrig/geometry/raycast.h"
 #include "handrig/mesh/mesh.h"
+#include "inside.h"
 
 namespace handrig {
 namespace {
@@ -209,26 +210,6 @@ TwoFingerCase MakeTwoFingers() {
       c.joints[DigitJoint(digit, k)] =
           Eigen::Vector3d((digit == 1 ? -1 : 1) * TwoFingers::kX, y[k], kR) + off;
   return c;
-}
-
-// Inside test by ray parity, majority over three directions.
-bool Inside(const RayCaster& caster, const Eigen::Vector3d& p) {
-  int votes = 0;
-  for (const Eigen::Vector3f& d : {Eigen::Vector3f(1, 0.1f, 0.05f), Eigen::Vector3f(-0.1f, 1, 0.2f),
-                                   Eigen::Vector3f(0.05f, -0.2f, 1)}) {
-    Ray ray;
-    ray.origin = p.cast<float>();
-    ray.direction = d.normalized();
-    int crossings = 0;
-    for (int k = 0; k < 1000; ++k) {
-      const RayHit h = caster.Intersect(ray);
-      if (!h.hit()) break;
-      ++crossings;
-      ray.t_near = h.distance + 1e-6f;
-    }
-    votes += crossings % 2;
-  }
-  return votes >= 2;
 }
 
 struct CurtainResult {
