@@ -128,6 +128,7 @@ expect_exit2() {  # expect_exit2 "what" "message regex" PHOTOS
   local rc=$?
   check "$what: exit 2 (got $rc)" test $rc -eq 2
   check "$what: says '$pattern'" grep -qE "$pattern" "$out"
+  grep -qE "$pattern" "$out" || grep -E "^error" "$out" | head -5 || true  # what it said instead
   check "$what: no crash noise" bash -c "! grep -qiE 'terminate called|Segmentation|core dumped|Aborted' '$out'"
 }
 mkdir -p "$tmp/empty" "$tmp/text" "$tmp/mixed" "$tmp/dups" "$tmp/noise"
@@ -150,9 +151,11 @@ expect_exit2 "half the photos unrelated" "only [0-9]+ of 20 photos could be plac
 check "the unplaced photos are named" grep -q "noise_03.png" "$tmp/bad.log"
 # Photos of something that is not a hand (the synthetic table and newspaper without the hand):
 # they register, and the keypoints stage says what is wrong.
-"$handrig" synth "$tmp/no_hand" --views 12 --size 640x480 --set hand_in_scene=false \
+# Two rings of 8 views at 800x600 register reliably (one run of 12 views on 3 rings at 640x480
+# placed too few of them).
+"$handrig" synth "$tmp/no_hand" --views 16 --size 800x600 --set rings=2 --set hand_in_scene=false \
   --set write_depth=false >"$tmp/no_hand.log" 2>&1
-expect_exit2 "photos of no hand" "no hand was found in any of the 12 photos" "$tmp/no_hand/images"
+expect_exit2 "photos of no hand" "no hand was found in any of the 16 photos" "$tmp/no_hand/images"
 
 echo "$passed passed, $failures failed"
 test $failures -eq 0
