@@ -110,6 +110,13 @@ def ratio(a, b):
     return f"{a / b:.2f}" if isinstance(a, (int, float)) and isinstance(b, (int, float)) and b > 0 else "—"
 
 
+def ran_global(sfm_summary):
+    """Whether this sfm run was asked for the global mapper (it may have fallen back)."""
+    if "mapper" in sfm_summary:
+        return sfm_summary["mapper"] == "global"
+    return bool(sfm_summary.get("global"))  # older summaries: only a global run filled it
+
+
 def anchor_tables(rows):
     lines = ["## Anchors (same inputs, same run)", "",
              "Mappers, from the same matched database: `colmap mapper` (`sfm.mapper=incremental`) against "
@@ -128,7 +135,7 @@ def anchor_tables(rows):
                 "summary": r["sfm_summary"]}
         anchor = {"eval": (a["mapper_eval"] or {}).get("sfm", {}), "seconds": a["mapper_seconds"],
                   "summary": a["mapper_summary"]}
-        glob, colmap = (anchor, main) if "global" in anchor["summary"] else (main, anchor)
+        glob, colmap = (anchor, main) if ran_global(anchor["summary"]) else (main, anchor)
         used = str(glob["summary"].get("mapper_used", "—"))
         cells = [r["capture"], fmt_value("{:.1f}", colmap["seconds"]), fmt_value("{:.1f}", glob["seconds"]),
                  ratio(glob["seconds"], colmap["seconds"]), used]
@@ -144,7 +151,8 @@ def anchor_tables(rows):
                          "so the sfm stage used `colmap mapper`; 'global s' includes both mappers.")
     lines += [""] + [f"- {n}" for n in notes]
     lines += ["", "Meshers, from the same `segment/hand_points.ply`: handrig's mesh stage (Poisson bounded by "
-              "the masks' visual hull, the table and the wrist cut, then cleanup) against stock "
+              "the masks' visual hull, free space, the finger tubes, the table and the wrist cut, on a "
+              "genus-0 grid, then marching cubes and decimation) against stock "
               "`colmap poisson_mesher` (depth 13, trim 5: its default trim 10 leaves no face on a hand's cloud); both evaluated after the same wrist cut. "
               "Ratio = handrig s / colmap s.", ""]
     header = ["capture", "handrig s", "colmap s", "ratio"]
