@@ -11,11 +11,11 @@
 #include <unordered_map>
 
 #include "cgal_ops.h"
+#include "free_space.h"
 #include "grid_topology.h"
 #include "handrig/core/error.h"
 #include "handrig/core/threads.h"
 #include "handrig/geometry/marching_cubes.h"
-#include "free_space.h"
 #include "mask_hull.h"
 #include "tube_prior.h"
 
@@ -253,12 +253,13 @@ struct HandBound {
         if (d > 0) t = BoundTerm::kPlane;
       }
     }
-    if (d <= 0 && (hull || free_space || tube)) {
+    // The seen-sample lookup is cheap, the carving terms are not (every view, every bone).
+    if (d <= 0 && (hull || free_space || tube) && !(seen && seen->Any(p))) {
       const double h = hull ? hull->SignedDistance(p) - hull_margin : mesh_internal::kNotCarved;
       const double f = free_space ? free_space->SignedDistance(p) : mesh_internal::kNotCarved;
       const double u = tube ? tube->SignedDistance(p) : mesh_internal::kNotCarved;
       const double carve = std::max({h, f, u});
-      if (carve > d && !(seen && seen->Any(p))) {
+      if (carve > d) {
         d = carve;
         if (d > 0)
           t = u >= std::max(h, f) ? BoundTerm::kTube
@@ -313,6 +314,11 @@ double PoissonScale(double spacing, const std::vector<double>& probes) {
 // Grid points inside the Poisson surface that the bound set outside, by the part that did it.
 struct BoundCounts {
   size_t by_masks = 0, by_free_space = 0, by_tube = 0, by_planes_or_box = 0;
+  BoundCounts& operator+=(const BoundCounts& o) {
+    by_masks += o.by_masks, by_free_space += o.by_free_space, by_tube += o.by_tube;
+    by_planes_or_box += o.by_planes_or_box;
+    return *this;
+  }
 };
 
 // The meshed function max(Poisson, bound) on a grid of `voxel` (model units, < 0 inside). The
@@ -352,12 +358,7 @@ mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound
         v = static_cast<float>(d);
       }
   });
-  for (const BoundCounts& c : slab_counts) {
-    counts->by_masks += c.by_masks;
-    counts->by_free_space += c.by_free_space;
-    counts->by_tube += c.by_tube;
-    counts->by_planes_or_box += c.by_planes_or_box;
-  }
+  for (const BoundCounts& c : slab_counts) *counts += c;
   return g;
 }
 
@@ -634,8 +635,7 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
       summary.poisson_points, summary.cap_points, summary.carved_samples, summary.carve_views,
       summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
       summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,
-      summary.tube_bones_used, summary.seconds_poisson,
-      summary.raw_components,
+      summary.tube_bones_used, summary.seconds_poisson, summary.raw_components,
       summary.cavities_filled, summary.handles_cut, summary.cut_voxels, summary.seconds_topology,
       summary.raw_faces);
   MeshStats stats = AnalyseMesh(mesh);
