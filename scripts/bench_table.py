@@ -186,6 +186,18 @@ def anchor_tables(rows):
     return lines
 
 
+def done_stage_values(run, key):
+    """{stage: record[key]} over the run's finished stages whose record has the key."""
+    stages = (run["manifest"] or {}).get("stages", {})
+    return {s: stages[s][key] for s in STAGES
+            if stages.get(s, {}).get("status") == "done" and key in stages[s]}
+
+
+def median_per_stage(per_run):
+    return {s: statistics.median([t[s] for t in per_run if s in t])
+            for s in STAGES if any(s in t for t in per_run)}
+
+
 def main():
     out, cores, entries = sys.argv[1], sys.argv[2], sys.argv[3:]
     captures = {}
@@ -198,20 +210,9 @@ def main():
                           "anchors": load_anchors(ws)})
     rows = []
     for name, c in captures.items():
-        def done_seconds(run):
-            stages = (run["manifest"] or {}).get("stages", {})
-            return {s: stages[s]["duration_s"] for s in STAGES
-                    if stages.get(s, {}).get("status") == "done"}
-        def done_cpu_seconds(run):
-            stages = (run["manifest"] or {}).get("stages", {})
-            return {s: stages[s]["cpu_s"] for s in STAGES
-                    if stages.get(s, {}).get("status") == "done" and "cpu_s" in stages[s]}
-        per_run = [done_seconds(r) for r in c["runs"]]
-        cpu_per_run = [done_cpu_seconds(r) for r in c["runs"]]
-        cpu_times = {s: statistics.median([t[s] for t in cpu_per_run if s in t])
-                     for s in STAGES if any(s in t for t in cpu_per_run)}
-        times = {s: statistics.median([t[s] for t in per_run if s in t])
-                 for s in STAGES if any(s in t for t in per_run)}
+        per_run = [done_stage_values(r, "duration_s") for r in c["runs"]]
+        times = median_per_stage(per_run)
+        cpu_times = median_per_stage([done_stage_values(r, "cpu_s") for r in c["runs"]])
         rss = [max((s.get("peak_rss_mb", 0) for s in r["manifest"]["stages"].values()), default=0)
                for r in c["runs"] if r["manifest"]]
         loads = [r["load"] for r in c["runs"] if r["load"] is not None]
