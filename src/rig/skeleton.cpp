@@ -113,6 +113,7 @@ struct CentringParams {
   int iterations = 3;
   double max_dist = 0;   // chord search range, world units
   double tolerance = 0;  // stop when the step is smaller, world units
+  double max_finger_width = 0;  // a wider chord across a finger spans a neighbour too
 };
 
 constexpr double kCosThicknessCone = 0.8;  // ~37 degrees around the dorsal direction
@@ -170,7 +171,9 @@ std::optional<Eigen::Vector3d> CentreInCrossSection(
 // that width below the back of the finger (a finger's cross-section at a joint is about as deep
 // as it is wide). A hand photographed on a table never shows its palmar side: there the mesh is
 // the visual hull's or the table cut's guess and the full cross-section's centre sinks toward
-// the palm (measured 3-5 mm on hand24).
+// the palm (measured 3-5 mm on hand24). Fingers that touch (a fist, a curled hand's fingers side
+// by side) are one solid in the mesh: a chord across them is wider than a finger, and the joint
+// is not centred (nullopt).
 std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, Eigen::Vector3d p,
                                                         const Eigen::Vector3d& axis,
                                                         const Eigen::Vector3d& dorsal_hint,
@@ -179,7 +182,7 @@ std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, 
   const Eigen::Vector3d lateral = axis.cross(dorsal).normalized();
   for (int it = 0; it < params.iterations; ++it) {
     const MeshProbe::Chord across = probe.ChordAlong(p, lateral, params.max_dist);
-    if (!across.valid) return std::nullopt;
+    if (!across.valid || across.length > params.max_finger_width) return std::nullopt;
     p += across.mid * lateral;
     const RayHit back = probe.First(p, dorsal, 0, params.max_dist);
     if (!back.hit() || back.normal.cast<double>().dot(dorsal) <= 0) return std::nullopt;
@@ -354,6 +357,9 @@ void SkeletonOptions::Describe(Fields& f) {
   f("finger_centring", finger_centring,
     "finger PIP/DIP centres: below_dorsal_surface (half the width under the back of the finger; "
     "for captures that never see the palm) or cross_section (all chords)");
+  f("max_finger_width_hand_mm", max_finger_width_hand_mm,
+    "a chord across a finger wider than this spans a touching neighbour: the joint is centred in "
+    "its whole cross-section instead; mm at a 185 mm hand");
   f("along_detection_sd_hand_mm", along_detection_sd_hand_mm,
     "uncertainty of a detected PIP/DIP/IP along its finger; mm at a 185 mm hand");
   f("along_proportion_sd_hand_mm", along_proportion_sd_hand_mm,
@@ -373,6 +379,7 @@ void SkeletonOptions::Check() const {
   Require(tip_inset_hand_mm >= 0 && tip_inset_hand_mm < 10, "skeleton.tip_inset_hand_mm",
           "in [0, 10)");
   Require(min_confidence >= 0 && min_confidence <= 1, "skeleton.min_confidence", "in [0, 1]");
+  Require(max_finger_width_hand_mm > 0, "skeleton.max_finger_width_hand_mm", "> 0");
   Require(along_detection_sd_hand_mm > 0, "skeleton.along_detection_sd_hand_mm", "> 0");
   Require(along_proportion_sd_hand_mm >= 0, "skeleton.along_proportion_sd_hand_mm", ">= 0");
   Require(bone_ratio_tolerance > 0, "skeleton.bone_ratio_tolerance", "> 0");
@@ -451,6 +458,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   params.iterations = options.centring_iterations;
   params.max_dist = 70 * mm;
   params.tolerance = 0.01 * mm;
+  params.max_finger_width = options.max_finger_width_hand_mm * mm;
   const double max_shift = options.max_centring_shift_hand_mm * mm;
 
   std::array<RigJointSource, kNumHandJoints> source;
@@ -463,9 +471,18 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
     const Eigen::Vector3d out = (q[j + 1] - q[j]).normalized();
     return Eigen::Vector3d((in + out).normalized());
   };
-  // The back of the hand, from the palm's plane (wrist, index and pinky MCP).
+  // The back of the hand, from the palm's plane (wrist, index and pinky MCP), and the axis the
+  // fingers flex about (across the palm, perpendicular to wrist -> middle MCP).
   Eigen::Vector3d dorsal = (p[Detected(1, 0)] - p[0]).cross(p[Detected(4, 0)] - p[0]).normalized();
   if (joints.side == Handedness::kRight) dorsal = -dorsal;
+  const Eigen::Vector3d flexion_axis =
+      (p[Detected(2, 0)] - p[0]).normalized().cross(dorsal).normalized();
+  // The back of a finger at a joint turns with the finger's flexion: the palm's dorsal direction
+  // turned about the flexion axis as far as the joint's axis is (a curled finger's distal
+  // phalanx points back toward the wrist, its nail away from the palm).
+  auto finger_dorsal = [&](const Eigen::Vector3d& axis) {
+    return Eigen::Vector3d(flexion_axis.cross(axis).normalized());
+  };
   std::array<Eigen::Vector3d, kNumHandJoints> centred = p;
   for (int pass = 0; pass < 2; ++pass) {
     const std::array<Eigen::Vector3d, kNumHandJoints> current = centred;
@@ -477,7 +494,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
       const Eigen::Vector3d axis = axis_at(current, j);
       const std::optional<Eigen::Vector3d> c =
           below_dorsal && finger_phalanx
-              ? CentreBelowDorsalSurface(probe, current[j], axis, dorsal, params)
+              ? CentreBelowDorsalSurface(probe, current[j], axis, finger_dorsal(axis), params)
               : CentreInCrossSection(probe, current[j], axis, params,
                                      in_palm ? std::optional<Eigen::Vector3d>(
                                                    (dorsal - dorsal.dot(axis) * axis).normalized())
@@ -506,14 +523,19 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
     const Eigen::Vector3d dir = (m - a).norm() > 0.5 * mm ? Eigen::Vector3d((m - a).normalized())
                                                           : Eigen::Vector3d((t0 - a).normalized());
     const RayHit hit = probe.First(m, dir, 0, params.max_dist);
-    if (hit.hit() && hit.normal.cast<double>().dot(dir) > 0) {
-      centred[tip] = m + std::max(0.0, hit.distance - options.tip_inset_hand_mm * mm) * dir;
+    const Eigen::Vector3d fitted =
+        m + std::max(0.0, hit.distance - options.tip_inset_hand_mm * mm) * dir;
+    // A fingertip that touches the palm or another finger continues into it in the mesh: the
+    // ray then leaves the surface far beyond the detected tip.
+    if (hit.hit() && hit.normal.cast<double>().dot(dir) > 0 && (fitted - t0).norm() <= max_shift) {
+      centred[tip] = fitted;
       source[tip] = RigJointSource::kFitted;
     } else {
       centred[tip] = t0;
       warnings.push_back(fmt::format(
-          "{} tip: no fingertip surface found beyond the distal joint; kept where detected",
-          kDigitNames[digit]));
+          "{} tip: no fingertip surface found {}; kept where detected", kDigitNames[digit],
+          hit.hit() ? "near the detected tip (it touches the palm or a finger?)"
+                    : "beyond the distal joint"));
     }
   }
   for (int j = 0; j < kNumHandJoints; ++j)

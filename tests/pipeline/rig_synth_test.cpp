@@ -11,6 +11,7 @@
 //  - the time of skeleton + skin + export on a ~40 000-face mesh (printed, not
 //  asserted).
 #include <gtest/gtest.h>
+#include <spdlog/fmt/fmt.h>
 
 #include <chrono>
 #include <filesystem>
@@ -270,6 +271,38 @@ TEST(RigSynth, NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
 // A left hand (the generator's mirror image): right-handed frames, +z still
 // dorsal, thumb toward -X in the glTF frame, flexion still toward the palm,
 // weights still valid.
+// The generator's own hand, curled and in a fist: its joints lie on the bone axes, so the
+// skeleton stage must leave them where they are (the spread hand's version of this is in
+// tests/rig). A curled finger's phalanges point down and back toward the palm, so "the back of
+// the finger" turns with each phalanx, and the tips end next to the palm.
+TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
+  for (const HandPose pose : {HandPose::kCurl, HandPose::kFist}) {
+    HandOptions o;
+    o.voxel_mm = 1.0;
+    o.pose = pose;
+    const HandModel hand = BuildHand(o);
+    DetectedJoints joints;
+    for (int d = 0; d < kNumHandJoints; ++d) {
+      joints.positions[d] = hand.joints[d];
+      joints.confidence[d] = 1;
+    }
+    const Skeleton s = BuildRigSkeleton(joints, hand.mesh, {});
+    double mean = 0, worst = 0;
+    std::string per_joint;
+    for (int d = 0; d < kNumHandJoints; ++d) {
+      const double e = (s.position[RigJointFromDetected(d)] - hand.joints[d]).norm();
+      mean += e / kNumHandJoints;
+      worst = std::max(worst, e);
+      per_joint += fmt::format(" {:.1f}", 1e3 * e);
+    }
+    std::printf("%s: MPJPE %.2f mm, max %.2f mm; per joint:%s\n", std::string(EnumToString(pose)).c_str(), 1e3 * mean,
+                1e3 * worst, per_joint.c_str());
+    for (const std::string &w : s.warnings) std::printf("  warning: %s\n", w.c_str());
+    EXPECT_LT(mean, 0.002) << EnumToString(pose);
+    EXPECT_LT(worst, 0.005) << EnumToString(pose);
+  }
+}
+
 TEST(RigSynth, LeftHand) {
   HandOptions o;
   o.side = Handedness::kLeft;

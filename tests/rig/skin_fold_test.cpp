@@ -23,7 +23,16 @@ struct Piercing {
 
 // Edges of the posed mesh that pierce a triangle they do not belong to. Only pairs where some
 // vertex moved count: a fold the pose made (the generator's flat forearm cut has near-coincident
-// faces whose ray tests flip with float rounding alone).
+// faces whose ray tests flip with float rounding alone). An edge with an end within 10 um of the
+// triangle's plane touches it rather than folds through it: the compressed skin of a flexed
+// crease meets itself there, and whether such an edge counts flipped with joint moves of 1 um.
+bool Touches(const Eigen::Vector3f& a, const Eigen::Vector3f& b, const Eigen::Vector3f& t0,
+             const Eigen::Vector3f& t1, const Eigen::Vector3f& t2) {
+  constexpr float kContactMetres = 1e-5f;
+  const Eigen::Vector3f n = (t1 - t0).cross(t2 - t0).normalized();
+  return std::min(std::abs(n.dot(a - t0)), std::abs(n.dot(b - t0))) < kContactMetres;
+}
+
 std::vector<Piercing> PiercingEdges(const std::vector<Eigen::Vector3f>& rest,
                                     const std::vector<Eigen::Vector3f>& v,
                                     const std::vector<Eigen::Vector3i>& f) {
@@ -44,7 +53,8 @@ std::vector<Piercing> PiercingEdges(const std::vector<Eigen::Vector3f>& rest,
       if (!hit.hit()) break;
       const Eigen::Vector3i& t = f[hit.triangle];
       if ((t.array() != a).all() && (t.array() != b).all()) {
-        if (moved(a) || moved(b) || moved(t[0]) || moved(t[1]) || moved(t[2]))
+        if ((moved(a) || moved(b) || moved(t[0]) || moved(t[1]) || moved(t[2])) &&
+            !Touches(v[a], v[b], v[t[0]], v[t[1]], v[t[2]]))
           out.push_back({a, b, t});
         break;
       }

@@ -113,6 +113,9 @@ struct SkeletonOptions {
   // Finger PIP/DIP: centred laterally on the finger's width and half that width below the back
   // of the finger (the palmar side of a hand on a table is never seen), or in the full section.
   FingerCentring finger_centring = FingerCentring::kBelowDorsalSurface;
+  // Adult fingers are 16-23 mm wide at the PIP joint (0.09-0.12 of the hand length): a wider
+  // chord across a finger spans a touching neighbour.
+  double max_finger_width_hand_mm = 28;
   // Inner joints of a digit (finger PIP, DIP; thumb IP) along the digit: the inverse-variance
   // mean of where they were detected and where the digit's proportions put them between its
   // centred base and fitted tip. The sds are of the position along the finger, hand mm.
