@@ -163,14 +163,21 @@ def main(path):
         arm.animation_data_create()
     arm.animation_data.action = fist
     start, end = (int(round(x)) for x in fist.frame_range)
+    # The fingertips close by at least a tenth of the hand length, also for a hand captured
+    # already curled (the fist then flexes only the rest of the way).
+    fingertips = [i for i, d in enumerate(dominant)
+                  if d and d.endswith("-finger-phalanx-distal")]
     worst = 0.0
     closed = 0.0
     for frame in range(start, end + 1):
         bpy.context.scene.frame_set(frame)
         d = numpy.linalg.norm(coords() - rest, axis=1)
         worst = max(worst, float(d.max()))
-        closed = max(closed, float(numpy.median(d)))
-    check(closed > 0.005, f"fist moves the fingers (median vertex move up to {1e3 * closed:.1f} mm)")
+        if fingertips:
+            closed = max(closed, float(numpy.median(d[fingertips])))
+    check(closed > 0.1 * hand_length,
+          f"fist moves the fingertips (median fingertip vertex move up to {1e3 * closed:.1f} mm, "
+          f"limit {0.1e3 * hand_length:.1f} mm)")
     check(worst < hand_length,
           f"fist: no vertex moves farther than the hand length (max {1e3 * worst:.1f} mm)")
     arm.animation_data.action = None

@@ -1,4 +1,5 @@
 // rig/skeleton.json, the hand frame, poses and forward kinematics.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -115,6 +116,15 @@ TriangleMesh TransformMesh(const TriangleMesh& mesh, const HandFrame& frame) {
   return out;
 }
 
+double RestFlexionDeg(const Skeleton& s, int joint) {
+  const int parent = RigJointParent(joint);
+  if (parent < 0) return 0;
+  // The joint's +y in its parent's frame; flexion by theta about -x turns +y into
+  // (0, cos theta, -sin theta).
+  const Eigen::Vector3d y = s.rotation[parent].transpose() * s.rotation[joint].col(1);
+  return std::atan2(-y.z(), y.y()) / kDegree;
+}
+
 std::array<Eigen::Quaterniond, kNumRigJoints> PoseRotations(const Skeleton& s, RigPose pose) {
   std::array<Eigen::Quaterniond, kNumRigJoints> q;
   q.fill(Eigen::Quaterniond::Identity());
@@ -130,16 +140,22 @@ std::array<Eigen::Quaterniond, kNumRigJoints> PoseRotations(const Skeleton& s, R
   switch (pose) {
     case RigPose::kRest:
       break;
-    case RigPose::kFist:
-      q[RigDigitJoint(0, 0)] = flex(25);
-      q[RigDigitJoint(0, 1)] = flex(40);
-      q[RigDigitJoint(0, 2)] = flex(45);
+    case RigPose::kFist: {
+      // The fist's flexion of each joint from a straight digit; a hand captured already bent
+      // (curled) flexes only the rest of the way, or its fingers would pass through the palm.
+      auto to_fist = [&](int joint, double fist_deg) {
+        q[joint] = flex(std::max(0.0, fist_deg - RestFlexionDeg(s, joint)));
+      };
+      to_fist(RigDigitJoint(0, 0), 25);
+      to_fist(RigDigitJoint(0, 1), 40);
+      to_fist(RigDigitJoint(0, 2), 45);
       for (int digit = 1; digit < kNumRigDigits; ++digit) {
-        q[RigDigitJoint(digit, 1)] = flex(85);
-        q[RigDigitJoint(digit, 2)] = flex(100);
-        q[RigDigitJoint(digit, 3)] = flex(55);
+        to_fist(RigDigitJoint(digit, 1), 85);
+        to_fist(RigDigitJoint(digit, 2), 100);
+        to_fist(RigDigitJoint(digit, 3), 55);
       }
       break;
+    }
     case RigPose::kSpread: {
       const double radial_deg[kNumRigDigits] = {15, 12, 0, -10, -20};
       q[RigDigitJoint(0, 0)] = abduct(radial_deg[0]);

@@ -303,6 +303,38 @@ TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
   }
 }
 
+// The curl pose's flexion as the skeleton measures it, against the spread pose's (the
+// generator's angles at every finger's MCP / PIP / DIP: curl 45 / 55 / 40, spread 3 / 5 / 3
+// degrees; the difference, because the rig's metacarpal runs from the wrist line and the
+// generator's along its palm), and the demo fist from the curl: the fist's angles in all.
+TEST(RigSynth, CurledHandsFlexionAndItsFist) {
+  auto skeleton = [](HandPose pose) {
+    HandOptions o;
+    o.voxel_mm = 1.0;
+    o.pose = pose;
+    const HandModel hand = BuildHand(o);
+    DetectedJoints joints;
+    for (int d = 0; d < kNumHandJoints; ++d) {
+      joints.positions[d] = hand.joints[d];
+      joints.confidence[d] = 1;
+    }
+    return BuildRigSkeleton(joints, hand.mesh, {});
+  };
+  const Skeleton curl = skeleton(HandPose::kCurl), spread = skeleton(HandPose::kSpread);
+  const auto fist = PoseRotations(curl, RigPose::kFist);
+  const double generator_bend[3] = {45 - 3, 55 - 5, 40 - 3}, fist_deg[3] = {85, 100, 55};
+  for (int digit = 1; digit < kNumRigDigits; ++digit)
+    for (int k = 1; k <= 3; ++k) {
+      const int j = RigDigitJoint(digit, k);
+      const double rest = RestFlexionDeg(curl, j), bend = rest - RestFlexionDeg(spread, j);
+      const double added = 2 * std::acos(std::min(1.0, std::abs(fist[j].w()))) * 180 / M_PI;
+      std::printf("%s: curl flexion %.1f deg (%.1f more than spread), fist adds %.1f\n",
+                  RigJointName(j), rest, bend, added);
+      EXPECT_NEAR(bend, generator_bend[k - 1], 3) << RigJointName(j);
+      EXPECT_NEAR(rest + added, fist_deg[k - 1], 0.5) << RigJointName(j);
+    }
+}
+
 TEST(RigSynth, LeftHand) {
   HandOptions o;
   o.side = Handedness::kLeft;

@@ -188,6 +188,13 @@ HandFrame ComputeHandFrame(const Skeleton& skeleton, ScaleSource source,
 Skeleton TransformSkeleton(const Skeleton& skeleton, const HandFrame& frame);
 TriangleMesh TransformMesh(const TriangleMesh& mesh, const HandFrame& frame);
 
+// The rest pose's flexion at a joint, degrees: the angle of its bone from its parent's about the
+// parent's -x (positive toward the palm; 0 for the wrist).
+double RestFlexionDeg(const Skeleton& skeleton, int rig_joint);
+
+// kFist flexes every digit joint to a fist's angles (fingers 85 / 100 / 55 degrees at MCP / PIP /
+// DIP) counted from a straight digit, so a hand captured curled closes only the rest of the way;
+// kSpread and kIndexFlex45 rotate from the captured pose.
 enum class RigPose { kRest, kFist, kSpread, kIndexFlex45 };
 // Per joint, the rotation of the joint relative to its rest frame, expressed in the joint's own
 // frame: posed world rotation = rest world rotation of the parent chain composed with these, i.e.
