@@ -5,6 +5,7 @@
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
 #include "handrig/gltf/export.h"
+#include "handrig/io/hand_joints3d.h"
 #include "handrig/io/ply.h"
 #include "handrig/rig/skeleton.h"
 #include "handrig/rig/skin.h"
@@ -14,25 +15,9 @@
 
 namespace handrig {
 
-namespace {
-
-DetectedJoints DetectedJointsFromJson(const nlohmann::json& json) {
-  DetectedJoints joints;
-  joints.side = json.at("handedness") == "left" ? Handedness::kLeft : Handedness::kRight;
-  for (const auto& j : json.at("joints")) {
-    const int i = j.at("index").get<int>();
-    const auto& p = j.at("position");
-    joints.positions[i] = {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
-    joints.confidence[i] = j.at("source") == "missing" ? 0 : j.at("confidence").get<double>();
-  }
-  return joints;
-}
-
-}  // namespace
-
 StageResult RunSkeletonStage(StageContext& ctx) {
   const TriangleMesh mesh = ReadPlyMesh(ctx.In("mesh/hand.ply"));
-  const DetectedJoints joints = DetectedJointsFromJson(ReadJson(ctx.In("keypoints/joints3d.json")));
+  const HandJoints3d joints = HandJoints3dFromJson(ReadJson(ctx.In("keypoints/joints3d.json")));
   SkeletonSummary summary;
   const Skeleton skeleton = BuildRigSkeleton(joints, mesh, ctx.config->skeleton, &summary);
   WriteJson(ctx.Out("rig/skeleton.json"), SkeletonToJson(skeleton));

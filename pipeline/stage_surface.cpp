@@ -9,6 +9,7 @@
 #include "handrig/core/progress.h"
 #include "handrig/core/threads.h"
 #include "handrig/io/colmap_model.h"
+#include "handrig/io/hand_joints3d.h"
 #include "handrig/io/image.h"
 #include "handrig/io/ply.h"
 #include "handrig/keypoints/hand_detector.h"
@@ -25,24 +26,6 @@ std::vector<const Image*> ImagesInFileOrder(const SparseModel& model) {
   std::vector<const Image*> images;
   for (uint32_t id : model.image_order) images.push_back(&model.images.at(id));
   return images;
-}
-
-struct ScaledJoints {
-  HandJoints3d joints;
-  double metres_per_unit = 1;
-};
-
-ScaledJoints ReadJoints3d(const std::filesystem::path& path) {
-  const nlohmann::json json = ReadJson(path);
-  ScaledJoints out;
-  out.metres_per_unit = json.at("metres_per_unit").get<double>();
-  for (const auto& j : json.at("joints")) {
-    const int i = j.at("index").get<int>();
-    const auto& p = j.at("position");
-    out.joints.position[i] = {p[0].get<double>(), p[1].get<double>(), p[2].get<double>()};
-    out.joints.confidence[i] = j.at("source") == "missing" ? 0 : j.at("confidence").get<double>();
-  }
-  return out;
 }
 
 nlohmann::json PlaneJson(const Plane3& plane) {
@@ -86,12 +69,12 @@ StageResult RunSegmentStage(StageContext& ctx) {
     views.push_back({image->name,
                      model.cameras.at(image->camera_id),
                      {image->cam_from_world_rotation, image->cam_from_world_translation}});
-  const ScaledJoints joints = ReadJoints3d(ctx.In("keypoints/joints3d.json"));
+  const HandJoints3d joints = HandJoints3dFromJson(ReadJson(ctx.In("keypoints/joints3d.json")));
   const PointCloud cloud = ReadPlyPointCloud(ctx.In("dense/fused.ply"));
   const auto visibility = ReadPointVisibility(ctx.In("dense/fused.ply.vis"));
 
   SegmentResult r =
-      SegmentHandPoints({cloud, visibility, views, joints.joints, joints.metres_per_unit}, options);
+      SegmentHandPoints({cloud, visibility, views, joints, joints.metres_per_unit}, options);
   WritePlyPointCloud(ctx.Out("segment/hand_points.ply"), r.hand_points);
   WritePointVisibility(ctx.Out("segment/hand_points.ply.vis"), r.hand_visibility);
 
@@ -197,10 +180,10 @@ StageResult RunMeshStage(StageContext& ctx) {
   input.views = std::move(views);
   if (options.tube_prior) {
     // The finger bones' directions and extents for the tube prior (same world frame and units).
-    const ScaledJoints joints = ReadJoints3d(ctx.In("keypoints/joints3d.json"));
+    const HandJoints3d joints = HandJoints3dFromJson(ReadJson(ctx.In("keypoints/joints3d.json")));
     input.joints.resize(kNumHandJoints);
     for (int j = 0; j < kNumHandJoints; ++j)
-      if (joints.joints.confidence[j] > 0) input.joints[j] = joints.joints.position[j];
+      if (joints.confidence[j] > 0) input.joints[j] = joints.position[j];
   }
 
   MeshSummary summary;

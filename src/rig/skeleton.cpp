@@ -427,7 +427,7 @@ void ComputeJointFrames(Skeleton* skeleton) {
   }
 }
 
-Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh,
+Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
                           const SkeletonOptions& options, SkeletonSummary* summary) {
   const auto start = std::chrono::steady_clock::now();
   options.Check();
@@ -437,7 +437,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   std::array<bool, kNumHandJoints> known{};
   for (int j = 0; j < kNumHandJoints; ++j)
     known[j] = joints.confidence[j] >= options.min_confidence && joints.confidence[j] > 0 &&
-               joints.positions[j].allFinite();
+               joints.position[j].allFinite();
   if (!known[0])
     throw InputError("skeleton: the wrist joint was not detected",
                      "the rig is built outward from the wrist",
@@ -446,7 +446,7 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   Skeleton s;
   s.side = joints.side;
   std::vector<std::string>& warnings = s.warnings;
-  std::array<Eigen::Vector3d, kNumHandJoints> p = joints.positions;
+  std::array<Eigen::Vector3d, kNumHandJoints> p = joints.position;
   const std::array<bool, kNumHandJoints> detected = known;
   double hand_length = EstimateHandLength(p, known);
   PlaceMissingJoints(&p, &known, hand_length, &warnings);
@@ -603,14 +603,14 @@ Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh
   }
   for (int j = 0; j < kNumHandJoints; ++j)
     spdlog::debug("skeleton: {} moved {:.2f} hand-mm", RigJointName(RigJointFromDetected(j)),
-                  (centred[j] - joints.positions[j]).norm() / mm);
+                  (centred[j] - joints.position[j]).norm() / mm);
   for (const std::string& w : warnings) spdlog::warn("skeleton: {}", w);
 
   if (summary) {
     *summary = {};
     std::vector<double> shifts;
     for (int j = 0; j < kNumHandJoints; ++j)
-      if (detected[j]) shifts.push_back((centred[j] - joints.positions[j]).norm());
+      if (detected[j]) shifts.push_back((centred[j] - joints.position[j]).norm());
     for (double d : shifts) summary->mean_shift += d / shifts.size();
     summary->max_shift = *std::max_element(shifts.begin(), shifts.end());
     for (int j = 0; j < kNumRigJoints; ++j) {

@@ -41,12 +41,12 @@ double Seconds(Clock::time_point since) {
   return std::chrono::duration<double>(Clock::now() - since).count();
 }
 
-DetectedJoints JointsFromJson(const nlohmann::json &json) {
-  DetectedJoints joints;
+HandJoints3d JointsFromJson(const nlohmann::json &json) {
+  HandJoints3d joints;
   joints.side = json.at("hand") == "left" ? Handedness::kLeft : Handedness::kRight;
   for (const nlohmann::json &j : json.at("joints")) {
     const int i = j.at("index").get<int>();
-    for (int c = 0; c < 3; ++c) joints.positions[i][c] = j["position"][c].get<double>();
+    for (int c = 0; c < 3; ++c) joints.position[i][c] = j["position"][c].get<double>();
     joints.confidence[i] = 1.0;
   }
   return joints;
@@ -55,7 +55,7 @@ DetectedJoints JointsFromJson(const nlohmann::json &json) {
 TEST(RigExport, SampleGlbPassesTheKhronosValidatorAndBlender) {
   const fs::path gt = fs::path(HANDRIG_SOURCE_DIR) / "samples/hand24/gt";
   const TriangleMesh mesh = ReadPlyMesh(gt / "hand_mesh.ply");
-  const DetectedJoints joints = JointsFromJson(ReadJson(gt / "joints.json"));
+  const HandJoints3d joints = JointsFromJson(ReadJson(gt / "joints.json"));
   const Skeleton skeleton = BuildRigSkeleton(joints, mesh, {});
   const SkinWeights weights = ComputeSkinWeights(mesh, skeleton, {});
   const GltfScene scene = MakeHandScene(skeleton, mesh, weights, {});
@@ -163,9 +163,9 @@ std::array<Eigen::Isometry3d, kNumRigJoints> GeneratorPoseSkinning(const Skeleto
 
 TEST(RigSynth, SkinnedFistMatchesTheGeneratorsFist) {
   const PosedHands &h = Hands();
-  DetectedJoints joints;
+  HandJoints3d joints;
   for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.positions[d] = h.rest.joints[d];
+    joints.position[d] = h.rest.joints[d];
     joints.confidence[d] = 1;
   }
   const Skeleton s = BuildRigSkeleton(joints, h.rest.mesh, {});
@@ -239,9 +239,9 @@ int SelfIntersections(const std::vector<Eigen::Vector3f> &v, const std::vector<E
 // MCP creases and webs; the pinky also flexed into the ring finger.)
 TEST(RigSynth, NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
   const PosedHands &h = Hands();
-  DetectedJoints joints;
+  HandJoints3d joints;
   for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.positions[d] = h.rest.joints[d];
+    joints.position[d] = h.rest.joints[d];
     joints.confidence[d] = 1;
   }
   const Skeleton s = BuildRigSkeleton(joints, h.rest.mesh, {});
@@ -281,9 +281,9 @@ TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
     o.voxel_mm = 1.0;
     o.pose = pose;
     const HandModel hand = BuildHand(o);
-    DetectedJoints joints;
+    HandJoints3d joints;
     for (int d = 0; d < kNumHandJoints; ++d) {
-      joints.positions[d] = hand.joints[d];
+      joints.position[d] = hand.joints[d];
       joints.confidence[d] = 1;
     }
     const Skeleton s = BuildRigSkeleton(joints, hand.mesh, {});
@@ -313,9 +313,9 @@ TEST(RigSynth, CurledHandsFlexionAndItsFist) {
     o.voxel_mm = 1.0;
     o.pose = pose;
     const HandModel hand = BuildHand(o);
-    DetectedJoints joints;
+    HandJoints3d joints;
     for (int d = 0; d < kNumHandJoints; ++d) {
-      joints.positions[d] = hand.joints[d];
+      joints.position[d] = hand.joints[d];
       joints.confidence[d] = 1;
     }
     return BuildRigSkeleton(joints, hand.mesh, {});
@@ -340,10 +340,10 @@ TEST(RigSynth, LeftHand) {
   o.side = Handedness::kLeft;
   o.voxel_mm = 1.5;
   const HandModel hand = BuildHand(o);
-  DetectedJoints joints;
+  HandJoints3d joints;
   joints.side = Handedness::kLeft;
   for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.positions[d] = hand.joints[d];
+    joints.position[d] = hand.joints[d];
     joints.confidence[d] = 1;
   }
   SkeletonSummary summary;
@@ -372,9 +372,9 @@ TEST(RigSynth, SpeedOfSkeletonSkinAndExportOnAFortyThousandFaceMesh) {
   HandOptions o;
   o.voxel_mm = 1.85;  // ~40 000 faces
   const HandModel hand = BuildHand(o);
-  DetectedJoints joints;
+  HandJoints3d joints;
   for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.positions[d] = hand.joints[d];
+    joints.position[d] = hand.joints[d];
     joints.confidence[d] = 1;
   }
   const auto t0 = Clock::now();

@@ -18,13 +18,13 @@ inline const TriangleMesh& SampleMesh() {
   return mesh;
 }
 
-inline DetectedJoints SampleJoints() {
+inline HandJoints3d SampleJoints() {
   const nlohmann::json json = ReadJson(SampleGt() / "joints.json");
-  DetectedJoints joints;
+  HandJoints3d joints;
   joints.side = json.at("hand") == "left" ? Handedness::kLeft : Handedness::kRight;
   for (const nlohmann::json& j : json.at("joints")) {
     const int i = j.at("index").get<int>();
-    joints.positions[i] = {j["position"][0].get<double>(), j["position"][1].get<double>(),
+    joints.position[i] = {j["position"][0].get<double>(), j["position"][1].get<double>(),
                            j["position"][2].get<double>()};
     joints.confidence[i] = 1.0;
   }

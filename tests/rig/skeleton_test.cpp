@@ -37,15 +37,15 @@ TEST(RigJoints, OpenXrNamesHierarchyAndMediaPipeMapping) {
   for (int j : {5, 10, 15, 20}) EXPECT_FALSE(mapped.count(j));  // metacarpals are not detected
 }
 
-double Mpjpe(const Skeleton& s, const DetectedJoints& gt) {
+double Mpjpe(const Skeleton& s, const HandJoints3d& gt) {
   double sum = 0;
   for (int d = 0; d < kNumHandJoints; ++d)
-    sum += (s.position[RigJointFromDetected(d)] - gt.positions[d]).norm();
+    sum += (s.position[RigJointFromDetected(d)] - gt.position[d]).norm();
   return sum / kNumHandJoints;
 }
 
 TEST(BuildRigSkeleton, KeepsGroundTruthBoneAxisJointsInPlace) {
-  const DetectedJoints gt = SampleJoints();
+  const HandJoints3d gt = SampleJoints();
   SkeletonSummary summary;
   const Skeleton s = BuildRigSkeleton(gt, SampleMesh(), {}, &summary);
   const double mpjpe = Mpjpe(s, gt);
@@ -58,18 +58,18 @@ TEST(BuildRigSkeleton, KeepsGroundTruthBoneAxisJointsInPlace) {
   EXPECT_TRUE(s.warnings.empty());
   // Tips: on the axis, 1 mm inside the fingertip (as the generator's).
   for (int tip : {4, 8, 12, 16, 20})
-    EXPECT_LT((s.position[RigJointFromDetected(tip)] - gt.positions[tip]).norm(), 0.0015) << tip;
+    EXPECT_LT((s.position[RigJointFromDetected(tip)] - gt.position[tip]).norm(), 0.0015) << tip;
 }
 
 TEST(BuildRigSkeleton, CentresNoisyJointsBackOntoTheBoneAxes) {
-  const DetectedJoints gt = SampleJoints();
-  DetectedJoints noisy = gt;
+  const HandJoints3d gt = SampleJoints();
+  HandJoints3d noisy = gt;
   std::mt19937 rng(3);
   std::normal_distribution<double> noise(0, 0.003);  // 3 mm per axis, like keypoints3d
-  for (auto& p : noisy.positions) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  for (auto& p : noisy.position) p += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
   double before = 0;
   for (int d = 0; d < kNumHandJoints; ++d)
-    before += (noisy.positions[d] - gt.positions[d]).norm() / kNumHandJoints;
+    before += (noisy.position[d] - gt.position[d]).norm() / kNumHandJoints;
   const Skeleton s = BuildRigSkeleton(noisy, SampleMesh(), {});
   const double after = Mpjpe(s, gt);
   std::printf("noisy joints: MPJPE %.2f mm before, %.2f mm after the skeleton stage\n",
@@ -132,8 +132,8 @@ TEST(BuildRigSkeleton, JsonRoundTrip) {
 }
 
 TEST(BuildRigSkeleton, MissingJointsArePlacedByProportionsWithAWarning) {
-  const DetectedJoints gt = SampleJoints();
-  DetectedJoints joints = gt;
+  const HandJoints3d gt = SampleJoints();
+  HandJoints3d joints = gt;
   joints.confidence[6] = 0;   // INDEX_FINGER_PIP
   joints.confidence[12] = 0;  // MIDDLE_FINGER_TIP
   joints.confidence[17] = 0;  // PINKY_MCP
@@ -144,11 +144,11 @@ TEST(BuildRigSkeleton, MissingJointsArePlacedByProportionsWithAWarning) {
   EXPECT_EQ(s.source[RigJointFromDetected(12)], RigJointSource::kFitted);
   EXPECT_EQ(s.confidence[RigJointFromDetected(6)], 0);
   for (int d : {6, 12, 17})
-    EXPECT_LT((s.position[RigJointFromDetected(d)] - gt.positions[d]).norm(), 0.012) << d;
+    EXPECT_LT((s.position[RigJointFromDetected(d)] - gt.position[d]).norm(), 0.012) << d;
 }
 
 TEST(BuildRigSkeleton, BadInputFailsClearly) {
-  DetectedJoints joints = SampleJoints();
+  HandJoints3d joints = SampleJoints();
   joints.confidence[0] = 0;
   EXPECT_THROW(BuildRigSkeleton(joints, SampleMesh(), {}), InputError);
   EXPECT_THROW(BuildRigSkeleton(SampleJoints(), TriangleMesh{}, {}), InputError);
@@ -158,8 +158,8 @@ TEST(BuildRigSkeleton, BadInputFailsClearly) {
 }
 
 TEST(BuildRigSkeleton, JointsOutsideTheMeshAreReported) {
-  DetectedJoints joints = SampleJoints();
-  for (auto& p : joints.positions) p.z() += 0.03;  // 3 cm above the hand
+  HandJoints3d joints = SampleJoints();
+  for (auto& p : joints.position) p.z() += 0.03;  // 3 cm above the hand
   const Skeleton s = BuildRigSkeleton(joints, SampleMesh(), {});
   EXPECT_FALSE(s.warnings.empty());
 }

@@ -5,7 +5,7 @@
 //
 // How the stage wrappers call it (pipeline/stage_rig.cpp):
 //
-//   skeleton:  DetectedJoints joints = ...;                       // keypoints/joints3d.json
+//   skeleton:  HandJoints3d joints = ...;                       // keypoints/joints3d.json
 //              TriangleMesh mesh = ReadPlyMesh(WS / "mesh/hand.ply");
 //              SkeletonSummary summary;
 //              Skeleton skeleton = BuildRigSkeleton(joints, mesh, options, &summary);
@@ -34,6 +34,7 @@
 
 #include "handrig/core/hand_joints.h"
 #include "handrig/core/options.h"
+#include "handrig/io/hand_joints3d.h"
 #include "handrig/io/ply.h"
 
 namespace handrig {
@@ -57,12 +58,8 @@ int RigJointFromDetected(int detected);  // MediaPipe index -> rig index (21 -> 
 // The rig joint index of the k-th joint of a digit (thumb k = 0..3, fingers k = 0..4).
 int RigDigitJoint(int digit, int k);
 
-// The keypoints3d result: positions in the mesh's frame and units, MediaPipe order.
-struct DetectedJoints {
-  std::array<Eigen::Vector3d, kNumHandJoints> positions;
-  std::array<double, kNumHandJoints> confidence;  // 0..1; 0 = not detected
-  Handedness side = Handedness::kRight;
-};
+// The detected joints are the keypoints3d result (io/hand_joints3d.h), in the mesh's frame and
+// units (both are the sparse model's world).
 
 // ---- Skeleton --------------------------------------------------------------------------------
 
@@ -139,7 +136,7 @@ struct SkeletonSummary {
 
 // Throws InputError when the mesh has no faces, the wrist or a whole digit's base is missing
 // (nothing to place the digit from), or options are bad.
-Skeleton BuildRigSkeleton(const DetectedJoints& joints, const TriangleMesh& mesh,
+Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
                           const SkeletonOptions& options, SkeletonSummary* summary = nullptr);
 
 // Recomputes rotation[] from position[] and side (used by BuildRigSkeleton; exposed for tests and

@@ -53,16 +53,10 @@
 #include "handrig/geometry/camera.h"
 #include "handrig/io/colmap_model.h"
 #include "handrig/io/depth_map.h"
+#include "handrig/io/hand_joints3d.h"
 #include "handrig/io/ply.h"
 
 namespace handrig {
-
-// 21 hand joints in MediaPipe order (0 wrist, 1-4 thumb, 5-8 index, ..., 17-20 pinky), world frame,
-// model units. Joints with confidence < SegmentOptions::min_joint_confidence are not used.
-struct HandJoints3d {
-  std::array<Eigen::Vector3d, kNumHandJoints> position;
-  std::array<double, kNumHandJoints> confidence;  // 0..1
-};
 
 // One camera of the dense workspace.
 struct SegmentView {
