@@ -52,6 +52,24 @@ HandJoints3d JointsFromJson(const nlohmann::json &json) {
   return joints;
 }
 
+// The generator's own joints (on the bone axes), fully confident.
+HandJoints3d GeneratorJoints(const HandModel &hand) {
+  HandJoints3d joints;
+  joints.side = hand.side;
+  for (int d = 0; d < kNumHandJoints; ++d) {
+    joints.position[d] = hand.joints[d];
+    joints.confidence[d] = 1;
+  }
+  return joints;
+}
+
+HandModel GeneratorHand(HandPose pose) {
+  HandOptions o;
+  o.voxel_mm = 1.0;
+  o.pose = pose;
+  return BuildHand(o);
+}
+
 TEST(RigExport, SampleGlbPassesTheKhronosValidatorAndBlender) {
   const fs::path gt = fs::path(HANDRIG_SOURCE_DIR) / "samples/hand24/gt";
   const TriangleMesh mesh = ReadPlyMesh(gt / "hand_mesh.ply");
@@ -163,11 +181,7 @@ std::array<Eigen::Isometry3d, kNumRigJoints> GeneratorPoseSkinning(const Skeleto
 
 TEST(RigSynth, SkinnedFistMatchesTheGeneratorsFist) {
   const PosedHands &h = Hands();
-  HandJoints3d joints;
-  for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.position[d] = h.rest.joints[d];
-    joints.confidence[d] = 1;
-  }
+  const HandJoints3d joints = GeneratorJoints(h.rest);
   const Skeleton s = BuildRigSkeleton(joints, h.rest.mesh, {});
   const SkinWeights w = ComputeSkinWeights(h.rest.mesh, s, {});
   const std::vector<Eigen::Vector3f> skinned =
@@ -239,11 +253,7 @@ int SelfIntersections(const std::vector<Eigen::Vector3f> &v, const std::vector<E
 // MCP creases and webs; the pinky also flexed into the ring finger.)
 TEST(RigSynth, NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
   const PosedHands &h = Hands();
-  HandJoints3d joints;
-  for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.position[d] = h.rest.joints[d];
-    joints.confidence[d] = 1;
-  }
+  const HandJoints3d joints = GeneratorJoints(h.rest);
   const Skeleton s = BuildRigSkeleton(joints, h.rest.mesh, {});
   const SkinWeights w = ComputeSkinWeights(h.rest.mesh, s, {});
   auto digit_of = [&](int v) { return RigJointDigit(w.joints[v][0]); };
@@ -277,16 +287,8 @@ TEST(RigSynth, NoSelfIntersectionAtFortyFiveDegreesOfFlexion) {
 // the finger" turns with each phalanx, and the tips end next to the palm.
 TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
   for (const HandPose pose : {HandPose::kCurl, HandPose::kFist}) {
-    HandOptions o;
-    o.voxel_mm = 1.0;
-    o.pose = pose;
-    const HandModel hand = BuildHand(o);
-    HandJoints3d joints;
-    for (int d = 0; d < kNumHandJoints; ++d) {
-      joints.position[d] = hand.joints[d];
-      joints.confidence[d] = 1;
-    }
-    const Skeleton s = BuildRigSkeleton(joints, hand.mesh, {});
+    const HandModel hand = GeneratorHand(pose);
+    const Skeleton s = BuildRigSkeleton(GeneratorJoints(hand), hand.mesh, {});
     double mean = 0, worst = 0;
     std::string per_joint;
     for (int d = 0; d < kNumHandJoints; ++d) {
@@ -309,16 +311,8 @@ TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
 // generator's along its palm), and the demo fist from the curl: the fist's angles in all.
 TEST(RigSynth, CurledHandsFlexionAndItsFist) {
   auto skeleton = [](HandPose pose) {
-    HandOptions o;
-    o.voxel_mm = 1.0;
-    o.pose = pose;
-    const HandModel hand = BuildHand(o);
-    HandJoints3d joints;
-    for (int d = 0; d < kNumHandJoints; ++d) {
-      joints.position[d] = hand.joints[d];
-      joints.confidence[d] = 1;
-    }
-    return BuildRigSkeleton(joints, hand.mesh, {});
+    const HandModel hand = GeneratorHand(pose);
+    return BuildRigSkeleton(GeneratorJoints(hand), hand.mesh, {});
   };
   const Skeleton curl = skeleton(HandPose::kCurl), spread = skeleton(HandPose::kSpread);
   const auto fist = PoseRotations(curl, RigPose::kFist);
@@ -340,12 +334,8 @@ TEST(RigSynth, LeftHand) {
   o.side = Handedness::kLeft;
   o.voxel_mm = 1.5;
   const HandModel hand = BuildHand(o);
-  HandJoints3d joints;
-  joints.side = Handedness::kLeft;
-  for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.position[d] = hand.joints[d];
-    joints.confidence[d] = 1;
-  }
+  const HandJoints3d joints = GeneratorJoints(hand);
+  ASSERT_EQ(joints.side, Handedness::kLeft);
   SkeletonSummary summary;
   const Skeleton s = BuildRigSkeleton(joints, hand.mesh, {}, &summary);
   double mpjpe = 0;
@@ -372,11 +362,7 @@ TEST(RigSynth, SpeedOfSkeletonSkinAndExportOnAFortyThousandFaceMesh) {
   HandOptions o;
   o.voxel_mm = 1.85;  // ~40 000 faces
   const HandModel hand = BuildHand(o);
-  HandJoints3d joints;
-  for (int d = 0; d < kNumHandJoints; ++d) {
-    joints.position[d] = hand.joints[d];
-    joints.confidence[d] = 1;
-  }
+  const HandJoints3d joints = GeneratorJoints(hand);
   const auto t0 = Clock::now();
   const Skeleton s = BuildRigSkeleton(joints, hand.mesh, {});
   const double t_skeleton = Seconds(t0);
