@@ -358,8 +358,8 @@ void SkeletonOptions::Describe(Fields& f) {
     "finger PIP/DIP centres: below_dorsal_surface (half the width under the back of the finger; "
     "for captures that never see the palm) or cross_section (all chords)");
   f("max_finger_width_hand_mm", max_finger_width_hand_mm,
-    "a chord across a finger wider than this spans a touching neighbour: the joint is centred in "
-    "its whole cross-section instead; mm at a 185 mm hand");
+    "a chord across a finger wider than this spans a touching neighbour: the joint is not "
+    "centred and stays where detected (warning); mm at a 185 mm hand");
   f("along_detection_sd_hand_mm", along_detection_sd_hand_mm,
     "uncertainty of a detected PIP/DIP/IP along its finger; mm at a 185 mm hand");
   f("along_proportion_sd_hand_mm", along_proportion_sd_hand_mm,

@@ -5,7 +5,7 @@
 //
 // How the stage wrappers call it (pipeline/stage_rig.cpp):
 //
-//   skeleton:  HandJoints3d joints = ...;                       // keypoints/joints3d.json
+//   skeleton:  HandJoints3d joints = ...;                         // keypoints/joints3d.json
 //              TriangleMesh mesh = ReadPlyMesh(WS / "mesh/hand.ply");
 //              SkeletonSummary summary;
 //              Skeleton skeleton = BuildRigSkeleton(joints, mesh, options, &summary);
