@@ -59,6 +59,7 @@ nlohmann::json SummaryJson(const TextureSummary& s) {
           {"unseen_faces", s.num_unseen_faces},
           {"unseen_charts", s.num_unseen_charts},
           {"outlier_rejections", s.num_outlier_rejections},
+          {"silhouette_drops", s.num_silhouette_drops},
           {"label_changes", s.num_label_changes},
           {"mean_candidates", s.mean_candidates},
           {"atlas_size", s.atlas_size},

@@ -83,6 +83,7 @@ struct FaceCandidate {
   float quality = 0;         // gradient magnitude integral (+1 per pixel) over the projection
   cv::Vec3f colour;          // mean BGR over the projection, 0..255
   bool back_facing = false;  // seen from the side opposite to its (b - a) x (c - a) normal
+  bool at_silhouette = false;  // projects within silhouette_margin_faces of the mask's border
 };
 using Candidates = std::vector<std::vector<FaceCandidate>>;  // per face
 
@@ -91,6 +92,9 @@ using Candidates = std::vector<std::vector<FaceCandidate>>;  // per face
 Candidates CollectCandidates(const TriangleMesh& mesh, const std::vector<TextureView>& views,
                              const TextureOptions& options,
                              std::vector<std::vector<Eigen::Vector2f>>* projections);
+// Step 2b: drops the candidates at_silhouette of every face that has one that is not; returns
+// the number dropped.
+int PreferInteriorViews(Candidates* candidates);
 // Step 3; returns the number of candidates dropped.
 int RejectOutliers(const TextureOptions& options, Candidates* candidates);
 // Step 4: a view per face (-1: no candidate); `changes` counts faces the smoothness moved.

@@ -15,6 +15,9 @@ void TextureOptions::Describe(Fields& f) {
   f("texels_per_pixel", texels_per_pixel, "texel density relative to the photo's pixels");
   f("max_view_angle_deg", max_view_angle_deg, "views more oblique to a face are not used, deg");
   f("mask_dilation_px", mask_dilation_px, "hand mask growth before testing face centroids, px");
+  f("silhouette_margin_faces", silhouette_margin_faces,
+    "faces this close to a view's mask border (in their projected edge lengths) take that view "
+    "only when no view sees them farther inside; 0: off");
   f("smoothness", smoothness,
     "cost per mean-length mesh edge between faces of different views (in median-face data units)");
   f("seam_colour_weight", seam_colour_weight,
@@ -42,6 +45,8 @@ void TextureOptions::Check() const {
           "in (0, 90)");
   Require(mask_dilation_px >= 0 && mask_dilation_px <= 100, "texture.mask_dilation_px",
           "in [0, 100]");
+  Require(silhouette_margin_faces >= 0 && silhouette_margin_faces <= 20,
+          "texture.silhouette_margin_faces", "in [0, 20]");
   Require(smoothness >= 0, "texture.smoothness", ">= 0");
   Require(seam_colour_weight >= 0, "texture.seam_colour_weight", ">= 0");
   Require(expansion_cycles >= 0 && expansion_cycles <= 100, "texture.expansion_cycles",

@@ -55,6 +55,7 @@ TextureResult BuildTexture(const TriangleMesh& mesh, const std::vector<TextureVi
                             views.size(), mesh.faces.size()),
                 "the mesh and dense/sparse must be in the same frame: re-run the pipeline from "
                 "the mesh stage");
+  const int silhouette_drops = PreferInteriorViews(&candidates);
   const int outliers = RejectOutliers(options, &candidates);
   int changes = 0;
   const std::vector<int> labels =
@@ -70,6 +71,7 @@ TextureResult BuildTexture(const TriangleMesh& mesh, const std::vector<TextureVi
     if (l >= 0) used[l] = true;
   s.num_views_used = static_cast<int>(std::count(used.begin(), used.end(), true));
   s.num_outlier_rejections = outliers;
+  s.num_silhouette_drops = silhouette_drops;
   s.num_label_changes = changes;
   s.mean_candidates = double(num_candidates) / mesh.faces.size();
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

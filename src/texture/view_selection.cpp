@@ -1,6 +1,7 @@
 // Candidate views per face, photo-consistency outliers and the Potts labelling (texture.h 1-4).
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <map>
 #include <mutex>
 #include <numeric>
@@ -70,10 +71,12 @@ FaceGeometry ComputeFaceGeometry(const TriangleMesh& mesh) {
   return g;
 }
 
-// Per view: the grey gradient magnitude (grey levels per pixel) and the dilated mask.
+// Per view: the grey gradient magnitude (grey levels per pixel), the dilated mask and, per hand
+// pixel of the undilated mask, its distance to the nearest background pixel.
 struct ViewMaps {
-  cv::Mat gradient;  // CV_32FC1
-  cv::Mat mask;      // CV_8UC1 or empty
+  cv::Mat gradient;         // CV_32FC1
+  cv::Mat mask;             // CV_8UC1 or empty
+  cv::Mat inside_distance;  // CV_32FC1 px (0 on background) or empty
 };
 
 ViewMaps ComputeViewMaps(const TextureView& view, int dilation_px) {
@@ -84,6 +87,7 @@ ViewMaps ComputeViewMaps(const TextureView& view, int dilation_px) {
   cv::Sobel(grey, dy, CV_32F, 0, 1, 3, 1.0 / 8);
   cv::magnitude(dx, dy, maps.gradient);
   if (!view.mask.empty()) {
+    cv::distanceTransform(view.mask > 0, maps.inside_distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
     if (dilation_px > 0) {
       const cv::Mat kernel =
           cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * dilation_px + 1, 2 * dilation_px + 1});
@@ -110,6 +114,19 @@ std::vector<Eigen::Vector2f> ProjectVertices(const TriangleMesh& mesh, const Tex
 
 bool Inside(const Eigen::Vector2f& p, int width, int height) {
   return p.x() >= 0.5f && p.y() >= 0.5f && p.x() <= width - 0.5f && p.y() <= height - 0.5f;
+}
+
+// True when a corner of the projected face is within `margin_faces` of its longest projected edge
+// of the mask's border (corners inside the image).
+bool AtSilhouette(const std::array<Eigen::Vector2f, 3>& p, const cv::Mat& inside_distance,
+                  double margin_faces) {
+  if (inside_distance.empty() || margin_faces <= 0) return false;
+  const float edge = std::max({(p[1] - p[0]).norm(), (p[2] - p[1]).norm(), (p[0] - p[2]).norm()});
+  const float margin = static_cast<float>(margin_faces) * std::max(edge, 1.0f);
+  for (const Eigen::Vector2f& q : p)
+    if (inside_distance.at<float>(static_cast<int>(q.y()), static_cast<int>(q.x())) < margin)
+      return true;
+  return false;
 }
 
 // True when the segment from `point` (lifted off the surface along `normal`) to the camera centre
@@ -182,6 +199,7 @@ ViewFaceScan ScanView(const TriangleMesh& mesh, const FaceGeometry& geometry,
     FaceCandidate cand;
     cand.view = view_index;
     cand.back_facing = cosine < 0;
+    cand.at_silhouette = AtSilhouette(p, maps.inside_distance, options.silhouette_margin_faces);
     if (pixels == 0) {  // smaller than a pixel: the centroid's values times the projected area
       const float area = 0.5f * std::abs((p[1] - p[0]).x() * (p[2] - p[0]).y() -
                                          (p[1] - p[0]).y() * (p[2] - p[0]).x());
@@ -232,6 +250,18 @@ float Median(std::vector<float> values) {
 }
 
 }  // namespace
+
+int PreferInteriorViews(Candidates* candidates) {
+  int dropped = 0;
+  for (std::vector<FaceCandidate>& cands : *candidates) {
+    const auto at_silhouette = [](const FaceCandidate& c) { return c.at_silhouette; };
+    if (std::all_of(cands.begin(), cands.end(), at_silhouette)) continue;
+    const auto kept = std::remove_if(cands.begin(), cands.end(), at_silhouette);
+    dropped += static_cast<int>(cands.end() - kept);
+    cands.erase(kept, cands.end());
+  }
+  return dropped;
+}
 
 int RejectOutliers(const TextureOptions& options, Candidates* candidates) {
   int rejected = 0;

@@ -221,6 +221,44 @@ TEST(BuildTexture, ExposureDifferencesAreLevelled) {
   EXPECT_LT(levelled_spread, 0.6 * raw_spread) << raw_spread << " -> " << levelled_spread;
 }
 
+// A reconstruction 4 % too large: near each photo's silhouette its faces project onto the table.
+// Textured from the views that see them inside the hand, the table does not show on the skin and
+// the views agree along the seams.
+TEST(BuildTexture, TooLargeMeshTakesNoTableFromTheSilhouette) {
+  const TriangleMesh sphere = testing::Icosphere(4);
+  TriangleMesh inflated = sphere;
+  for (Eigen::Vector3f& v : inflated.vertices) v *= 1.04f;
+  std::vector<TextureView> views = PhotographAll(sphere, SurroundingEyes());
+  for (TextureView& view : views)  // a newspaper-like table: its edges attract the data term
+    for (int y = 0; y < view.image.rows; ++y)
+      for (int x = 0; x < view.image.cols; ++x)
+        if (!view.mask.at<uint8_t>(y, x))
+          view.image.at<cv::Vec3b>(y, x) = cv::Vec3b::all((x / 3 + y / 3) % 2 ? 250 : 10);
+  const Shot shot = ShotFrom({2.2, 2.0, 0.4});
+  const TextureView truth = Photograph(sphere, shot, "truth");
+  struct Result {
+    double psnr, seam_rms;
+    int drops;
+  };
+  auto texture = [&](const TextureOptions& options) {
+    const TextureResult tex = BuildTexture(inflated, views, options);
+    cv::Mat rendered;
+    const cv::Mat image = RenderTextured(inflated, tex, shot, &rendered);
+    return Result{Psnr(image, truth.image, Interior(truth.mask) & rendered),
+                  tex.summary.seam_rms_before, tex.summary.num_silhouette_drops};
+  };
+  TextureOptions off;
+  off.silhouette_margin_faces = 0;
+  const Result without = texture(off), with = texture({});
+  RecordProperty("psnr_db", std::to_string(without.psnr) + " -> " + std::to_string(with.psnr));
+  RecordProperty("seam_rms",
+                 std::to_string(without.seam_rms) + " -> " + std::to_string(with.seam_rms));
+  EXPECT_EQ(without.drops, 0);
+  EXPECT_GT(with.drops, 0);
+  EXPECT_GT(with.psnr, without.psnr + 0.8) << "29.5 -> 30.8 dB when written";
+  EXPECT_LT(with.seam_rms, 0.6 * without.seam_rms) << "22.2 -> 8.8 when written";
+}
+
 TEST(BuildTexture, AnOccluderInOnePhotoIsRejected) {
   const TriangleMesh sphere = testing::Icosphere(4);
   std::vector<Eigen::Vector3d> eyes = SurroundingEyes();
@@ -298,7 +336,15 @@ TEST(BuildTexture, OneViewSeeingEveryFaceGivesOneChart) {
   const TextureResult three =
       BuildTexture(cap, PhotographAll(cap, {{4, 0, 0}, {3.9, 0.8, 0.3}, {3.9, -0.6, -0.5}}), {});
   EXPECT_EQ(three.summary.num_unseen_faces, 0);
-  EXPECT_LE(three.summary.num_charts, 2) << "every view sees every face: no reason for confetti";
+  // Every view sees every face: no reason for confetti. The cap's rim is the mask border of the
+  // frontal view, so the rim faces a side view sees farther inside its mask take that view
+  // (silhouette_margin_faces): one chart per view at most.
+  EXPECT_LE(three.summary.num_charts, 3) << "confetti";
+  TextureOptions no_margin;
+  no_margin.silhouette_margin_faces = 0;
+  const TextureResult three_no_margin = BuildTexture(
+      cap, PhotographAll(cap, {{4, 0, 0}, {3.9, 0.8, 0.3}, {3.9, -0.6, -0.5}}), no_margin);
+  EXPECT_LE(three_no_margin.summary.num_charts, 2) << "confetti";
 }
 
 TEST(BuildTexture, ChartsStayFewOnANoisyMesh) {

@@ -26,6 +26,9 @@
 //  2. Data term: the gradient magnitude integral over the face's projection (Sobel on grey, plus 1
 //     grey level per pixel so that the projected area decides where the skin has no texture):
 //     large for close, frontal, sharp views.
+//  2b. Silhouette: a candidate whose face projects within silhouette_margin_faces of its projected
+//     edge length of the (undilated) hand mask's border is dropped when the face has a candidate
+//     that sees it farther inside the mask.
 //  3. Photo-consistency: with >= 3 candidates, a view whose mean colour over the face is farther
 //     than max(outlier_min_distance, outlier_mad_factor * MAD) from the per-channel median is
 //     dropped (shadows, highlights, an occluder the mesh does not know of).
@@ -77,6 +80,10 @@ struct TextureOptions {
   double texels_per_pixel = 1.0;      // texel density relative to the chosen photo's pixels
   double max_view_angle_deg = 75;     // views more oblique to a face are not candidates
   int mask_dilation_px = 2;           // the hand mask is grown by this before testing centroids
+  // A face whose projection comes within this many of its own projected (longest) edge lengths
+  // of the hand mask's border is textured from that view only when no view sees it farther
+  // inside its mask: at the silhouette, any geometry error maps the background onto the skin.
+  double silhouette_margin_faces = 2;  // 0: off
   double smoothness = 0.5;            // Potts cost per mean-length mesh edge between two views
   double seam_colour_weight = 0;      // seam cost grows by this per grey level the views differ
   int expansion_cycles = 5;           // alpha-expansion cycles (stops earlier at convergence)
@@ -112,6 +119,7 @@ struct TextureSummary {
   int num_unseen_charts = 0;       // of num_charts: charts of faces no view sees
   int num_unseen_faces = 0;        // coloured by diffusion
   int num_outlier_rejections = 0;  // (face, view) candidates dropped as photo-inconsistent
+  int num_silhouette_drops = 0;    // (face, view) candidates dropped for a view seeing it inside
   int num_label_changes = 0;       // faces whose view the smoothness term changed
   double mean_candidates = 0;      // candidate views per face
   int atlas_size = 0;              // side, texels
