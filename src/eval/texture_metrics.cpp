@@ -97,8 +97,13 @@ std::vector<Eigen::Vector2f> ReadCornerUvsFile(const std::filesystem::path& path
 ViewTextureScore ScoreView(const cv::Mat& photo, const cv::Mat& rendered, const cv::Mat& covered,
                            const cv::Mat& hand) {
   ViewTextureScore s;
-  const cv::Mat evaluated = covered & hand;
-  s.hand_pixels = cv::countNonZero(hand);
+  // A pixel at the silhouette mixes hand and background in an anti-aliased photo; one ray per
+  // pixel cannot reproduce it whatever the texture, so only pixels whose 3x3 neighbourhood is
+  // hand are scored.
+  cv::Mat interior;
+  cv::erode(hand, interior, cv::Mat::ones(3, 3, CV_8UC1));
+  const cv::Mat evaluated = covered & interior;
+  s.hand_pixels = cv::countNonZero(interior);
   s.coverage = s.hand_pixels ? double(cv::countNonZero(evaluated)) / s.hand_pixels : 0;
   cv::Mat composed = photo.clone();
   rendered.copyTo(composed, evaluated);

@@ -63,6 +63,23 @@ TEST(RenderTexturedMesh, RegionLimitsTheRaysAndCoverageCountsHandPixels) {
   EXPECT_LT(ScoreView(other, image, covered, hand).psnr_db, 15);
 }
 
+TEST(ScoreView, SilhouettePixelsAreNotScored) {
+  const Quad q;
+  cv::Mat hand(48, 64, CV_8UC1, cv::Scalar(0));
+  const cv::Rect box(10, 8, 30, 20);
+  hand(box).setTo(255);
+  cv::Mat rendered = q.mesh.atlas.clone(), covered = hand.clone();
+  // The rim of the hand region is wrong (as a mixed hand/background pixel of a photo would be).
+  cv::rectangle(rendered, box, cv::Scalar(0, 0, 255), 1);
+  const ViewTextureScore s = ScoreView(q.mesh.atlas, rendered, covered, hand);
+  EXPECT_EQ(s.hand_pixels, 28 * 18);
+  EXPECT_TRUE(std::isinf(s.psnr_db)) << s.psnr_db;
+  EXPECT_NEAR(s.coverage, 1, 1e-12);
+  // One pixel farther in counts.
+  cv::rectangle(rendered, cv::Rect(11, 9, 28, 18), cv::Scalar(0, 0, 255), 1);
+  EXPECT_LT(ScoreView(q.mesh.atlas, rendered, covered, hand).psnr_db, 25);
+}
+
 TEST(TextureScoresToJson, HeldOutViewsSeparately) {
   std::vector<ViewTextureScore> scores = {{"a", false, 30, 0.9, 1, 10},
                                           {"b", false, 34, 0.8, 0.5, 10},

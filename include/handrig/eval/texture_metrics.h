@@ -39,8 +39,9 @@ cv::Mat RenderCoverage(const RayCaster& caster, const Camera& camera,
 // depend on the texture module). Throws Error naming the file when it is malformed.
 std::vector<Eigen::Vector2f> ReadCornerUvsFile(const std::filesystem::path& path);
 
-// One GT view: PSNR (dB) and SSIM over the pixels that are hand in the GT and covered by the
-// re-rendering; coverage = those pixels / the GT hand pixels.
+// One GT view: PSNR (dB) and SSIM over the interior hand pixels of the GT (hand, and so are their
+// 8 neighbours: a silhouette pixel mixes hand and background in an anti-aliased photo) that the
+// re-rendering covers; coverage = those pixels / the GT's interior hand pixels.
 struct ViewTextureScore {
   std::string name;
   bool held_out = false;  // not used for texturing (texture.holdout_every)
@@ -48,7 +49,7 @@ struct ViewTextureScore {
   long hand_pixels = 0;
 };
 
-// Photo and re-rendering compared on `hand & covered`. Outside that mask the rendering is
+// Photo and re-rendering compared on `interior(hand) & covered`. Outside that mask the rendering is
 // replaced by the photo, so that SSIM windows at the border see no background of ours.
 ViewTextureScore ScoreView(const cv::Mat& photo, const cv::Mat& rendered, const cv::Mat& covered,
                            const cv::Mat& hand);
