@@ -281,12 +281,29 @@ TEST(ReconstructHandMesh, TwoRunsGiveTheSameMesh) {
   const HandCase c = MakeCase({});
   MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
   input.views = GtMaskViews(c.scene);
-  const TriangleMesh a = ReconstructHandMesh(input, TestOptions(), nullptr);
-  const TriangleMesh b = ReconstructHandMesh(input, TestOptions(), nullptr);
+  MeshSummary sa, sb;
+  const TriangleMesh a = ReconstructHandMesh(input, TestOptions(), &sa);
+  const TriangleMesh b = ReconstructHandMesh(input, TestOptions(), &sb);
   ASSERT_EQ(a.faces.size(), b.faces.size());
   ASSERT_EQ(a.vertices.size(), b.vertices.size());
-  EXPECT_TRUE(a.faces == b.faces);
-  EXPECT_TRUE(a.vertices == b.vertices);
+  // On a mismatch, say how far apart the runs are, and from which step on.
+  size_t moved = 0, faces_differ = 0;
+  double farthest = 0;
+  for (size_t i = 0; i < a.vertices.size(); ++i) {
+    const double d = (a.vertices[i] - b.vertices[i]).norm();
+    moved += d > 0;
+    farthest = std::max(farthest, d);
+  }
+  for (size_t i = 0; i < a.faces.size(); ++i) faces_differ += a.faces[i] != b.faces[i];
+  const auto steps = [](const MeshSummary& s) {
+    return std::to_string(s.poisson_points) + " Poisson points, " +
+           std::to_string(s.mask_carved_points) + " carved, " + std::to_string(s.raw_faces) +
+           " marched faces, " + std::to_string(s.cut_voxels) + " cut voxels, " +
+           std::to_string(s.volume_ml) + " ml";
+  };
+  EXPECT_TRUE(a.faces == b.faces && a.vertices == b.vertices)
+      << moved << " vertices moved (farthest " << farthest << " m), " << faces_differ
+      << " faces differ; run 1: " << steps(sa) << "; run 2: " << steps(sb);
 }
 
 TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {
