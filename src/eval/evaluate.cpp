@@ -148,13 +148,67 @@ Json EvaluateDepth(const fs::path& workspace, const GroundTruth& gt, const Sim3&
   return json;
 }
 
+// A GT camera for a photo of another size (ingest may downscale): focal and principal point
+// scaled; distortion coefficients are unitless and stay.
+Camera ScaledToImage(Camera camera, const cv::Size& size) {
+  if (camera.width == size.width && camera.height == size.height) return camera;
+  const double sx = double(size.width) / camera.width, sy = double(size.height) / camera.height;
+  const int num_focal =
+      camera.model == CameraModel::kPinhole || camera.model == CameraModel::kOpenCV ? 2 : 1;
+  if (num_focal == 2) {
+    camera.params[0] *= sx;
+    camera.params[1] *= sy;
+  } else {
+    camera.params[0] *= 0.5 * (sx + sy);
+  }
+  camera.params[num_focal] *= sx;
+  camera.params[num_focal + 1] *= sy;
+  camera.width = size.width;
+  camera.height = size.height;
+  return camera;
+}
+
+// The fused cloud's points near the GT hand, less those the GT views show to be the scene beside
+// it (the table along the fingers' edges lies within millimetres of the hand's surface).
 Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
   const PointCloud cloud = ReadPlyPointCloud(workspace / "dense" / "fused.ply");
   std::vector<Eigen::Vector3d> points;
   points.reserve(cloud.size());
   for (const auto& p : cloud.positions) points.push_back(gt_from_rec.Apply(p.cast<double>()));
+  constexpr double kOnSurface = 1.5e-3;  // a point this close to a view's GT depth lies on it
+  SurfaceVotes votes;
+  int views = 0;
+  for (const auto& [id, image] : gt.model.images) {
+    const std::string stem = ImageStem(image.name);
+    const fs::path depth_path = gt.dir / "depth" / (stem + ".bin");
+    const fs::path mask_path = gt.dir / "masks" / (stem + ".png");
+    if (!fs::exists(depth_path) || !fs::exists(mask_path)) continue;
+    GtSceneView view;
+    view.depth = ReadColmapMap(depth_path);
+    const cv::Size size(view.depth.width, view.depth.height);
+    view.camera = ScaledToImage(gt.model.cameras.at(image.camera_id), size);
+    view.cam_from_world = PoseOf(image);
+    view.mask = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
+    if (view.mask.empty()) throw Error("cannot read the GT mask " + mask_path.string());
+    if (view.mask.size() != size) cv::resize(view.mask, view.mask, size, 0, 0, cv::INTER_NEAREST);
+    AddSurfaceVotes(points, view, kOnSurface, &votes);
+    ++views;
+  }
+  size_t background = 0;
+  if (views > 0) {
+    const std::vector<bool> is_background = SeenAsBackground(votes);
+    size_t kept = 0;
+    for (size_t i = 0; i < points.size(); ++i)
+      if (!is_background[i]) points[kept++] = points[i];
+    background = points.size() - kept;
+    points.resize(kept);
+  }
   const MeshDistance gt_surface(gt.hand_mesh.vertices, gt.hand_mesh.faces);
-  return ToJson(CompareCloudToMesh(points, gt_surface));
+  Json json = ToJson(CompareCloudToMesh(points, gt_surface));
+  json["num_points"] = cloud.size();
+  json["num_seen_as_background"] = background;
+  json["background_views"] = views;
+  return json;
 }
 
 // The segment stage's wrist cut {normal . x >= offset keeps the hand}, moved into the GT frame.
@@ -239,26 +293,6 @@ Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_
   if (side && gt.side) json["handedness_correct"] = *side == *gt.side;
   json["source"] = file.lexically_relative(file.parent_path().parent_path()).generic_string();
   return json;
-}
-
-// A GT camera for a photo of another size (ingest may downscale): focal and principal point
-// scaled; distortion coefficients are unitless and stay.
-Camera ScaledToImage(Camera camera, const cv::Size& size) {
-  if (camera.width == size.width && camera.height == size.height) return camera;
-  const double sx = double(size.width) / camera.width, sy = double(size.height) / camera.height;
-  const int num_focal =
-      camera.model == CameraModel::kPinhole || camera.model == CameraModel::kOpenCV ? 2 : 1;
-  if (num_focal == 2) {
-    camera.params[0] *= sx;
-    camera.params[1] *= sy;
-  } else {
-    camera.params[0] *= 0.5 * (sx + sy);
-  }
-  camera.params[num_focal] *= sx;
-  camera.params[num_focal + 1] *= sy;
-  camera.width = size.width;
-  camera.height = size.height;
-  return camera;
 }
 
 // The textured mesh (moved into the GT frame) re-rendered from every GT camera and compared with

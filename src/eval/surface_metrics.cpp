@@ -147,6 +147,35 @@ CloudComparison CompareCloudToMesh(const std::vector<Eigen::Vector3d>& points,
   return comparison;
 }
 
+void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneView& view,
+                     double tolerance_m, SurfaceVotes* votes) {
+  HR_CHECK(view.depth.width == view.camera.width && view.depth.height == view.camera.height &&
+               view.depth.channels == 1,
+           "AddSurfaceVotes: the depth map is not the camera's size");
+  HR_CHECK(view.mask.type() == CV_8UC1 && view.mask.cols == view.camera.width &&
+               view.mask.rows == view.camera.height,
+           "AddSurfaceVotes: the mask is not CV_8UC1 of the camera's size");
+  votes->hand.resize(points.size(), 0);
+  votes->background.resize(points.size(), 0);
+  for (size_t i = 0; i < points.size(); ++i) {
+    Eigen::Vector2d px;
+    double z = 0;
+    if (!ProjectWorldPoint(view.camera, view.cam_from_world, points[i], &px, &z)) continue;
+    const int col = static_cast<int>(std::floor(px.x())), row = static_cast<int>(std::floor(px.y()));
+    if (col < 0 || row < 0 || col >= view.camera.width || row >= view.camera.height) continue;
+    const float depth = view.depth.data[view.depth.Index(row, col)];
+    if (!(depth > 0) || std::abs(z - depth) > tolerance_m) continue;
+    ++(view.mask.at<uint8_t>(row, col) ? votes->hand : votes->background)[i];
+  }
+}
+
+std::vector<bool> SeenAsBackground(const SurfaceVotes& votes) {
+  std::vector<bool> background(votes.background.size());
+  for (size_t i = 0; i < background.size(); ++i)
+    background[i] = votes.background[i] >= 2 && votes.background[i] > votes.hand[i];
+  return background;
+}
+
 nlohmann::json ToJson(const CloudComparison& c) {
   return {{"num_points", c.num_points},
           {"num_near_hand", c.num_near},

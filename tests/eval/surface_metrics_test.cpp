@@ -173,5 +173,51 @@ TEST(FacesAbovePlane, KeepsTheSideTheNormalPointsTo) {
   EXPECT_NEAR(area_kept / area_all, 1 - 0.49 / 2, 0.02);
 }
 
+// A table (z = 0) with a 10 cm square "hand" block on it (top at z = 1 cm), seen from above by
+// two cameras: each view's z-depth map and hand mask, rendered analytically.
+GtSceneView BlockOnTable(const Eigen::Vector3d& eye) {
+  GtSceneView v;
+  v.camera = MakeCamera(CameraModel::kPinhole, 160, 120, 150, {80, 60});
+  v.cam_from_world = LookAt(eye, Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY());
+  v.depth.width = 160;
+  v.depth.height = 120;
+  v.depth.channels = 1;
+  v.depth.data.assign(160 * 120, 0);
+  v.mask = cv::Mat(120, 160, CV_8UC1, cv::Scalar(0));
+  const Eigen::Matrix3d world_from_cam = v.cam_from_world.rotation.toRotationMatrix().transpose();
+  const Eigen::Vector3d centre = CameraCenter(v.cam_from_world);
+  for (int row = 0; row < 120; ++row)
+    for (int col = 0; col < 160; ++col) {
+      // Points at z-depth d along this pixel's ray: centre + d * ray.
+      const Eigen::Vector3d ray = world_from_cam * CameraRayFromImage(v.camera, {col + 0.5, row + 0.5});
+      const double top = (0.01 - centre.z()) / ray.z();
+      const Eigen::Vector3d on_top = centre + top * ray;
+      const bool hand = std::abs(on_top.x()) < 0.05 && std::abs(on_top.y()) < 0.05;
+      v.depth.data[v.depth.Index(row, col)] = static_cast<float>(hand ? top : -centre.z() / ray.z());
+      v.mask.at<uint8_t>(row, col) = hand ? 255 : 0;
+    }
+  return v;
+}
+
+TEST(SeenAsBackground, TheTableBesideTheHandIsBackgroundFloatersAreNot) {
+  const std::vector<Eigen::Vector3d> points = {
+      {0.07, 0.0, 0.0},     // the table beside the block
+      {0.0, 0.02, 0.01},    // the block's top
+      {0.07, 0.0, 0.004},   // 4 mm above the table: on no surface, stays (an error)
+      {0.0, 0.0, 0.0005},   // under the block's top: hidden in both views
+      {0.0, -0.08, 0.0008}  // the table, within the tolerance
+  };
+  SurfaceVotes votes;
+  for (const Eigen::Vector3d& eye : {Eigen::Vector3d(0.03, 0, 0.5), Eigen::Vector3d(-0.03, 0, 0.5)})
+    AddSurfaceVotes(points, BlockOnTable(eye), 1.5e-3, &votes);
+  EXPECT_EQ(votes.background, (std::vector<int>{2, 0, 0, 0, 2}));
+  EXPECT_EQ(votes.hand, (std::vector<int>{0, 2, 0, 0, 0}));
+  EXPECT_EQ(SeenAsBackground(votes), (std::vector<bool>{true, false, false, false, true}));
+  // One view is not enough to call a point background.
+  SurfaceVotes one;
+  AddSurfaceVotes(points, BlockOnTable({0.03, 0, 0.5}), 1.5e-3, &one);
+  EXPECT_EQ(SeenAsBackground(one), std::vector<bool>(points.size(), false));
+}
+
 }  // namespace
 }  // namespace handrig

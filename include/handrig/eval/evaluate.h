@@ -18,7 +18,10 @@
 //   sfm         (sfm): see ToJson(SfmMetrics) in eval/sfm_metrics.h
 //   depth       (mvs, undistort): see ToJson(DepthMetrics) in eval/depth_metrics.h, plus
 //               depth_maps {"geometric": n, "photometric": n, "absent": n}
-//   fused       (fusion): see ToJson(CloudComparison) in eval/surface_metrics.h
+//   fused       (fusion): see ToJson(CloudComparison) in eval/surface_metrics.h, over the points
+//               that the GT views (depth/ and masks/) do not show to be background
+//               (SeenAsBackground: the table beside the fingers), plus num_seen_as_background
+//               and background_views
 //   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology),
 //               "finger_separation": ToJson(FingerSeparation) (eval/finger_separation.h),
 //               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh

@@ -4,10 +4,13 @@
 #include <cstddef>
 #include <cstdint>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <vector>
 
 #include "handrig/eval/stats.h"
+#include "handrig/geometry/camera.h"
 #include "handrig/geometry/mesh_distance.h"
+#include "handrig/io/depth_map.h"
 #include "handrig/io/ply.h"
 
 namespace handrig {
@@ -87,6 +90,27 @@ struct CloudComparison {
 
 CloudComparison CompareCloudToMesh(const std::vector<Eigen::Vector3d>& points,
                                    const MeshDistance& gt_surface, double near_m = 0.005);
+
+// One GT view of the whole scene: camera (any model; pixel centres at +0.5), pose, z-depth map
+// (metres, the camera's size, 0 = nothing) and hand mask (CV_8UC1 of the same size, 255 = hand).
+struct GtSceneView {
+  Camera camera;
+  Rigid3d cam_from_world;
+  FloatMap depth;
+  cv::Mat mask;
+};
+
+// Per point, the GT views in which it lies on the GT scene surface (|z - depth| <= tolerance_m
+// at its pixel), inside the hand mask (hand) or outside it (background).
+struct SurfaceVotes {
+  std::vector<int> hand, background;
+};
+void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneView& view,
+                     double tolerance_m, SurfaceVotes* votes);
+// The points the views show to be the scene beside the hand (the table at the fingers' edges):
+// on the surface outside the hand mask in at least two views and in more views than inside it.
+// Points that no view puts on a surface (floaters, errors) are not background: they count.
+std::vector<bool> SeenAsBackground(const SurfaceVotes& votes);
 
 // Keys: num_points, num_near_hand, near_hand_mm, mean_mm, median_mm, p95_mm, max_mm, within_1mm,
 // within_2mm.
