@@ -295,6 +295,13 @@ TEST(ReconstructHandMesh, TwoRunsGiveTheSameMesh) {
     farthest = std::max(farthest, d);
   }
   for (size_t i = 0; i < a.faces.size(); ++i) faces_differ += a.faces[i] != b.faces[i];
+  const auto checksum = [](const TriangleMesh& m) {  // to compare runs, builds and machines
+    double sum = 0;
+    for (size_t i = 0; i < m.vertices.size(); ++i)
+      sum += (i % 101 + 1) * m.vertices[i].cast<double>().dot(Eigen::Vector3d(1, 2, 3));
+    return sum;
+  };
+  std::printf("mesh checksums %.17g %.17g\n", checksum(a), checksum(b));
   const auto steps = [](const MeshSummary& s) {
     return std::to_string(s.poisson_points) + " Poisson points, " +
            std::to_string(s.mask_carved_points) + " carved, " + std::to_string(s.raw_faces) +
