@@ -169,8 +169,9 @@ def anchor_tables(rows):
             cells += [fmt_value(fmt, lookup(ev.get("mesh", {}), key)), fmt_value(fmt, lookup(theirs, key))]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Texture on views it did not see: the texture stage again with `texture.holdout_every=5` "
-              "(every 5th view by name left out) in a copy of the workspace; PSNR and SSIM on the GT hand "
-              "pixels of the held-out views, beside the run's own (all views textured, every view scored).", ""]
+              "(every 5th view by name left out) in a copy of the workspace; PSNR and SSIM on the interior GT "
+              "hand pixels (3x3 all hand: silhouette pixels mix hand and table) of the held-out views, beside "
+              "the run's own (all views textured, every view scored).", ""]
     header = ["capture", "PSNR dB run", "SSIM run", "held out", "PSNR dB held out", "min PSNR held out",
               "SSIM held out", "PSNR dB used (hold-out run)"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
