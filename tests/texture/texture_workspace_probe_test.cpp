@@ -136,6 +136,7 @@ TEST(WorkspaceProbe, DISABLED_WhereTheTextureLosesDb) {
   const MeshAdjacency adjacency = BuildAdjacency(mesh);
   std::vector<std::vector<Eigen::Vector2f>> projections;
   Candidates candidates = CollectCandidates(mesh, used, options, &projections);
+  PreferInteriorViews(&candidates);
   RejectOutliers(options, &candidates);
   int changes = 0;
   const std::vector<int> labels =
