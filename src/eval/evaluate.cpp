@@ -123,6 +123,15 @@ FloatMap ReadRecDepth(const fs::path& workspace, const std::string& name, Json* 
   return {};
 }
 
+// The GT hand mask masks/<stem>.png (255 = hand), resized (nearest) to `size` unless size is
+// empty; throws Error naming the file when it cannot be read.
+cv::Mat ReadGtMask(const fs::path& path, const cv::Size& size = {}) {
+  cv::Mat mask = cv::imread(path.string(), cv::IMREAD_GRAYSCALE);
+  if (mask.empty()) throw Error("cannot read the GT mask " + path.string());
+  if (!size.empty() && mask.size() != size) cv::resize(mask, mask, size, 0, 0, cv::INTER_NEAREST);
+  return mask;
+}
+
 Json EvaluateDepth(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
   const SparseModel dense = ReadSparseModel(workspace / "dense" / "sparse");
   Json sources = {{"geometric", 0}, {"photometric", 0}, {"absent", 0}};
@@ -133,8 +142,7 @@ Json EvaluateDepth(const fs::path& workspace, const GroundTruth& gt, const Sim3&
     const fs::path gt_depth_path = gt.dir / "depth" / (stem + ".bin");
     const fs::path mask_path = gt.dir / "masks" / (stem + ".png");
     if (!fs::exists(gt_depth_path) || !fs::exists(mask_path)) continue;
-    const cv::Mat mask = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
-    if (mask.empty()) throw Error("cannot read the GT mask " + mask_path.string());
+    const cv::Mat mask = ReadGtMask(mask_path);
     const Image& rec_image = dense.images.at(pair.rec_image_id);
     const FloatMap rec_depth = ReadRecDepth(workspace, rec_image.name, &sources);
     AccumulateDepthErrors(rec_depth, {dense.cameras.at(rec_image.camera_id), PoseOf(rec_image)},
@@ -188,9 +196,7 @@ Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3&
     const cv::Size size(view.depth.width, view.depth.height);
     view.camera = ScaledToImage(gt.model.cameras.at(image.camera_id), size);
     view.cam_from_world = PoseOf(image);
-    view.mask = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
-    if (view.mask.empty()) throw Error("cannot read the GT mask " + mask_path.string());
-    if (view.mask.size() != size) cv::resize(view.mask, view.mask, size, 0, 0, cv::INTER_NEAREST);
+    view.mask = ReadGtMask(mask_path, size);
     AddSurfaceVotes(points, view, kOnSurface, &votes);
     ++views;
   }
@@ -327,10 +333,7 @@ Json EvaluateTexture(const fs::path& workspace, const GroundTruth& gt, const Sim
     cv::Mat hand;
     const fs::path mask_path = gt.dir / "masks" / (stem + ".png");
     if (fs::exists(mask_path)) {
-      hand = cv::imread(mask_path.string(), cv::IMREAD_GRAYSCALE);
-      if (hand.empty()) throw Error("cannot read the GT mask " + mask_path.string());
-      if (hand.size() != photo.size())
-        cv::resize(hand, hand, photo.size(), 0, 0, cv::INTER_NEAREST);
+      hand = ReadGtMask(mask_path, photo.size());
       ++gt_masks;
     } else {
       hand = RenderCoverage(gt_caster, camera, pose);

@@ -72,14 +72,14 @@ FaceGeometry ComputeFaceGeometry(const TriangleMesh& mesh) {
 }
 
 // Per view: the grey gradient magnitude (grey levels per pixel), the dilated mask and, per hand
-// pixel of the undilated mask, its distance to the nearest background pixel.
+// pixel of the undilated mask, its distance to the nearest background pixel (when asked).
 struct ViewMaps {
   cv::Mat gradient;         // CV_32FC1
   cv::Mat mask;             // CV_8UC1 or empty
   cv::Mat inside_distance;  // CV_32FC1 px (0 on background) or empty
 };
 
-ViewMaps ComputeViewMaps(const TextureView& view, int dilation_px) {
+ViewMaps ComputeViewMaps(const TextureView& view, int dilation_px, bool inside_distance) {
   ViewMaps maps;
   cv::Mat grey, dx, dy;
   cv::cvtColor(view.image, grey, cv::COLOR_BGR2GRAY);
@@ -87,7 +87,9 @@ ViewMaps ComputeViewMaps(const TextureView& view, int dilation_px) {
   cv::Sobel(grey, dy, CV_32F, 0, 1, 3, 1.0 / 8);
   cv::magnitude(dx, dy, maps.gradient);
   if (!view.mask.empty()) {
-    cv::distanceTransform(view.mask > 0, maps.inside_distance, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    if (inside_distance)
+      cv::distanceTransform(view.mask > 0, maps.inside_distance, cv::DIST_L2,
+                            cv::DIST_MASK_PRECISE);
     if (dilation_px > 0) {
       const cv::Mat kernel =
           cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * dilation_px + 1, 2 * dilation_px + 1});
@@ -151,7 +153,8 @@ ViewFaceScan ScanView(const TriangleMesh& mesh, const FaceGeometry& geometry,
                       const std::vector<Eigen::Vector2f>& projected,
                       const TextureOptions& options) {
   ViewFaceScan scan;
-  const ViewMaps maps = ComputeViewMaps(view, options.mask_dilation_px);
+  const ViewMaps maps =
+      ComputeViewMaps(view, options.mask_dilation_px, options.silhouette_margin_faces > 0);
   const Eigen::Vector3f centre = CameraCenter(view.cam_from_world).cast<float>();
   const float min_cos = static_cast<float>(std::cos(options.max_view_angle_deg * M_PI / 180));
   const int w = view.camera.width, h = view.camera.height;
