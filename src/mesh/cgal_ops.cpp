@@ -92,6 +92,12 @@ PoissonValues EvaluatePoisson(const std::vector<Eigen::Vector3d>& points,
   if (!function.compute_implicit_function())
     throw Error("mesh: Poisson reconstruction failed", "CGAL's linear solver did not converge",
                 "check that the hand points have consistent normals");
+  // CGAL 5.5 caches each cell's barycentric coordinates on first use, and its "thread-safe"
+  // cache is not: a thread that loses the race to fill a cell returns at once and reads it half
+  // written (Cached_bary_coord::is_initialized), which made the grid, and so the mesh, differ
+  // from run to run. Every cache is filled here, on one thread, before the threads read them.
+  for (auto c = function.tr().finite_cells_begin(); c != function.tr().finite_cells_end(); ++c)
+    function.initialize_matrix_entry(c);
   PoissonValues out;
   out.grid.resize(static_cast<size_t>(n[0]) * n[1] * n[2]);
   // One copy per slab: each keeps its own locate hint (the triangulation is shared, read only),
