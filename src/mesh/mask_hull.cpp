@@ -30,7 +30,9 @@ std::vector<float> SignedDistancePx(const cv::Mat& mask) {
 
 }  // namespace
 
-MaskHull::MaskHull(const std::vector<MeshView>& views, int min_views) : min_views_(min_views) {
+MaskHull::MaskHull(const std::vector<MeshView>& views, int min_views, const WristSection* forearm,
+                   double forearm_margin)
+    : min_views_(min_views), forearm_(forearm), forearm_margin_(forearm_margin) {
   HR_CHECK(min_views >= 1);
   for (const MeshView& in : views) {
     if (in.mask.empty()) continue;  // no mask for this view (it may carry a depth map only)
@@ -49,6 +51,7 @@ MaskHull::MaskHull(const std::vector<MeshView>& views, int min_views) : min_view
     v.width = in.mask.cols;
     v.height = in.mask.rows;
     v.sdf = SignedDistancePx(in.mask);
+    v.centre = in.cam_from_world.Inverse().translation;
     views_.push_back(std::move(v));
   }
 }
@@ -68,6 +71,8 @@ double MaskHull::ViewDistance(const View& v, const Eigen::Vector3d& p, bool* see
   const float* row1 = row0 + v.width;
   const double d =
       (1 - fy) * ((1 - fx) * row0[0] + fx * row0[1]) + fy * ((1 - fx) * row1[0] + fx * row1[1]);
+  // Outside the mask, but in the forearm's shadow: the mask cannot tell (mask_hull.h).
+  if (d > 0 && forearm_ && forearm_->ForearmHides(p, v.centre, forearm_margin_)) return 0;
   *seen = true;
   return d * depth / v.focal;
 }

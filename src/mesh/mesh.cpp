@@ -18,6 +18,7 @@
 #include "handrig/geometry/marching_cubes.h"
 #include "mask_hull.h"
 #include "tube_prior.h"
+#include "wrist_section.h"
 
 namespace handrig {
 namespace {
@@ -80,59 +81,19 @@ Samples VoxelAverage(const std::vector<Eigen::Vector3d>& pts,
   return out;
 }
 
-// Andrew's monotone chain; counter-clockwise hull of 2D points.
-std::vector<Eigen::Vector2d> ConvexHull(std::vector<Eigen::Vector2d> p) {
-  std::sort(p.begin(), p.end(), [](const auto& a, const auto& b) {
-    return a.x() < b.x() || (a.x() == b.x() && a.y() < b.y());
-  });
-  if (p.size() < 3) return p;
-  std::vector<Eigen::Vector2d> h(2 * p.size());
-  size_t k = 0;
-  auto cross = [](const Eigen::Vector2d& o, const Eigen::Vector2d& a, const Eigen::Vector2d& b) {
-    return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
-  };
-  for (size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  for (size_t i = p.size() - 1, t = k + 1; i > 0; --i) {
-    while (k >= t && cross(h[k - 2], h[k - 1], p[i - 1]) <= 0) --k;
-    h[k++] = p[i - 1];
-  }
-  h.resize(k - 1);
-  return h;
-}
-
-bool InsideConvex(const std::vector<Eigen::Vector2d>& hull, const Eigen::Vector2d& q) {
-  for (size_t i = 0; i < hull.size(); ++i) {
-    const Eigen::Vector2d a = hull[i], b = hull[(i + 1) % hull.size()];
-    if ((b - a).x() * (q - a).y() - (b - a).y() * (q - a).x() < 0) return false;
-  }
-  return true;
-}
-
-// Points on the cut plane, moved `beyond` proximally, inside the hull of the samples next to the
-// cut, normals out of the hand: Poisson closes the wrist just beyond the cut, and the bound cuts
-// it flat at the plane.
-size_t AddCapPoints(const CutPlane& cut, double spacing, double beyond, Samples* s) {
-  const Eigen::Vector3d n = cut.normal.normalized();
-  const Eigen::Vector3d u = n.unitOrthogonal(), v = n.cross(u);
-  const Eigen::Vector3d origin = n * (cut.offset - beyond);
-  std::vector<Eigen::Vector2d> near;
-  for (const auto& p : s->points) {
-    const double d = n.dot(p) - cut.offset;
-    if (d >= -spacing && d < 4 * spacing) near.emplace_back(u.dot(p - origin), v.dot(p - origin));
-  }
-  if (near.size() < 10) return 0;
-  const std::vector<Eigen::Vector2d> hull = ConvexHull(near);
+// Points on the plane `beyond` proximal to the cut, inside the wrist section, normals out of the
+// hand: Poisson closes the wrist just beyond the cut, and the bound cuts it flat at the plane.
+size_t AddCapPoints(const mesh_internal::WristSection& section, double spacing, double beyond,
+                    Samples* s) {
+  if (section.hull.empty()) return 0;
   Eigen::AlignedBox2d box;
-  for (const auto& h : hull) box.extend(h);
+  for (const auto& h : section.hull) box.extend(h);
   size_t added = 0;
   for (double a = box.min().x(); a <= box.max().x(); a += spacing)
     for (double b = box.min().y(); b <= box.max().y(); b += spacing) {
-      if (!InsideConvex(hull, {a, b})) continue;
-      s->points.push_back(origin + a * u + b * v);
-      s->normals.push_back(-n);
+      if (!mesh_internal::InsideConvex(section.hull, {a, b})) continue;
+      s->points.push_back(section.At(a, b, beyond));
+      s->normals.push_back(-section.normal);
       ++added;
     }
   return added;
@@ -549,14 +510,7 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   const double spacing = options.sample_spacing_mm * mm;
   Samples samples = VoxelAverage(pts, normals, spacing);
   HandBound bound;
-  std::optional<mesh_internal::MaskHull> hull;
-  if (options.carve_min_views > 0 && !in.views.empty()) {
-    hull.emplace(in.views, options.carve_min_views);
-    summary.carve_views = hull->num_views();
-    bound.hull = &*hull;
-    bound.hull_margin = options.carve_margin_mm * mm;
-    summary.carved_samples = RemoveCarvedSamples(*hull, bound.hull_margin, &samples);
-  }
+  std::optional<mesh_internal::WristSection> section;
   if (in.wrist_cut) {
     // Samples beyond the cut would bulge the Poisson surface past the cap.
     Samples kept;
@@ -566,7 +520,21 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
         kept.normals.push_back(samples.normals[i]);
       }
     samples = std::move(kept);
-    summary.cap_points = AddCapPoints(*in.wrist_cut, spacing, 2 * spacing, &samples);
+    section =
+        mesh_internal::MakeWristSection(*in.wrist_cut, in.support_planes, samples.points, spacing);
+  }
+  std::optional<mesh_internal::MaskHull> hull;
+  if (options.carve_min_views > 0 && !in.views.empty()) {
+    hull.emplace(in.views, options.carve_min_views, section ? &*section : nullptr,
+                 options.carve_margin_mm * mm);
+    summary.carve_views = hull->num_views();
+    bound.hull = &*hull;
+    bound.hull_margin = options.carve_margin_mm * mm;
+    summary.carved_samples = RemoveCarvedSamples(*hull, bound.hull_margin, &samples);
+  }
+  if (section) {
+    summary.forearm_on_support = section->on_support;
+    summary.cap_points = AddCapPoints(*section, spacing, 2 * spacing, &samples);
     bound.planes.push_back(*in.wrist_cut);
   }
   for (const CutPlane& plane : in.support_planes) bound.planes.push_back(plane);
@@ -709,6 +677,7 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"flipped_normals", s.flipped_normals},
           {"poisson_points", s.poisson_points},
           {"cap_points", s.cap_points},
+          {"forearm_on_support", s.forearm_on_support},
           {"support_clips", s.support_clips},
           {"carve_views", s.carve_views},
           {"carved_samples", s.carved_samples},

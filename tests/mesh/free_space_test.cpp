@@ -8,6 +8,7 @@
 #include <random>
 
 #include "../../src/mesh/mask_hull.h"
+#include "../../src/mesh/wrist_section.h"
 #include "handrig/geometry/marching_cubes.h"
 #include "handrig/geometry/mesh_distance.h"
 #include "handrig/geometry/raycast.h"
@@ -92,6 +93,64 @@ TEST(FreeSpace, NothingIsCarvedBehindTheHandsSamples) {
   EXPECT_LT(free.SignedDistance({0.005, 0, 0.09}), 0);    // under its disc
   EXPECT_GT(free.SignedDistance({0.02, 0, 0.09}), 0.08);  // beside it
   EXPECT_GT(free.SignedDistance({0, 0, 0.11}), 0);        // in front of it
+}
+
+// A wrist lying on the table (z = 0) along y, cut at y = 0 (the hand at y > 0): the cameras see
+// its top (a half circle of radius 20 mm at height 20 mm), and a fingertip touches the table.
+std::vector<Eigen::Vector3d> LyingWristSamples() {
+  std::vector<Eigen::Vector3d> samples;
+  for (int i = 0; i <= 36; ++i) {
+    const double a = M_PI * i / 36;
+    for (double y : {0.0, 0.002, 0.004})
+      samples.push_back({0.02 * std::cos(a), y, 0.02 + 0.02 * std::sin(a)});
+  }
+  for (int i = 0; i < 200; ++i) samples.push_back({0, 0.05 + 0.0005 * i, 0.001});
+  return samples;
+}
+const CutPlane kWristCut{Eigen::Vector3d::UnitY(), 0};
+const CutPlane kTable{Eigen::Vector3d::UnitZ(), 0};
+
+TEST(WristSection, TheForearmHidesWhatLiesInItsShadowFromCamerasBehindTheCut) {
+  const auto samples = LyingWristSamples();
+  const auto section = mesh_internal::MakeWristSection(kWristCut, {kTable}, samples, 0.001);
+  // The cap covers what was seen; the forearm reaches down to the table.
+  EXPECT_TRUE(section.on_support);
+  EXPECT_FALSE(mesh_internal::InsideConvex(section.hull, section.InPlane({0, 0, 0.005})));
+  EXPECT_TRUE(mesh_internal::InsideConvex(section.forearm, section.InPlane({0, 0, 0.005})));
+  EXPECT_TRUE(mesh_internal::InsideConvex(section.hull, section.InPlane({0, 0, 0.03})));
+  // Held 0.1 m above the table: the forearm is what was seen.
+  std::vector<Eigen::Vector3d> raised = samples;
+  for (auto& p : raised) p.z() += 0.1;
+  EXPECT_FALSE(mesh_internal::MakeWristSection(kWristCut, {kTable}, raised, 0.001).on_support);
+  // The underside of the wrist just past the cut, seen from a camera behind and above the
+  // forearm: hidden. From a camera in front of the hand, or beside the forearm: not.
+  const Eigen::Vector3d under{0, 0.01, 0.005};
+  EXPECT_TRUE(section.ForearmHides(under, {0, -0.3, 0.2}, 0));
+  EXPECT_FALSE(section.ForearmHides(under, {0, 0.3, 0.2}, 0));
+  EXPECT_FALSE(section.ForearmHides(under, {0.3, -0.01, 0.005}, 0));
+  // A ray that passes 2 mm beside the section: hidden only with a wider margin.
+  const Eigen::Vector3d beside{0.022, 0.01, 0.005};
+  EXPECT_FALSE(section.ForearmHides(beside, {0.022, -0.3, 0.005}, 0.001));
+  EXPECT_TRUE(section.ForearmHides(beside, {0.022, -0.3, 0.005}, 0.003));
+}
+
+TEST(MaskHull, AViewBehindTheCutSaysNothingInTheForearmsShadow) {
+  // One camera behind and above the forearm looking at the wrist's underside; its mask has the
+  // hand elsewhere (the forearm and sleeve cover the point's pixel).
+  const Eigen::Vector3d under{0, 0.01, 0.005};
+  MeshView v;
+  v.camera = MakeCamera(CameraModel::kPinhole, 64, 48, 60, {32, 24});
+  v.cam_from_world = LookAt({0, -0.3, 0.2}, under, Eigen::Vector3d::UnitZ());
+  v.mask = cv::Mat::zeros(48, 64, CV_8UC1);
+  v.mask.rowRange(0, 8).setTo(255);
+  const std::vector<MeshView> views{v};
+  const auto section =
+      mesh_internal::MakeWristSection(kWristCut, {kTable}, LyingWristSamples(), 0.001);
+  EXPECT_GT(mesh_internal::MaskHull(views, 1, nullptr, 0).SignedDistance(under), 0);
+  EXPECT_EQ(mesh_internal::MaskHull(views, 1, &section, 0.001).SignedDistance(under), kNotCarved);
+  // Above the forearm's top the mask decides.
+  const Eigen::Vector3d above{0, 0.01, 0.06};
+  EXPECT_GT(mesh_internal::MaskHull(views, 1, &section, 0.001).SignedDistance(above), 0);
 }
 
 TEST(MinPoolDepth, KeepsTheNearestValidDepthOfEachBlock) {

@@ -11,6 +11,8 @@
 
 #include "../eval/test_meshes.h"
 #include "../segment/hand_scene.h"
+#include "handrig/core/threads.h"
+#include "handrig/geometry/camera.h"
 #include "handrig/geometry/mesh_distance.h"
 #include "handrig/geometry/raycast.h"
 #include "inside.h"
@@ -86,7 +88,7 @@ TEST(ReconstructHandMesh, BadInputFailsClearly) {
 }
 
 struct Accuracy {
-  double mean_mm = 0, p95_mm = 0, completeness_1mm = 0;
+  double mean_mm = 0, p95_mm = 0, max_mm = 0, completeness_1mm = 0;
 };
 
 Accuracy Compare(const TriangleMesh& rec, const TriangleMesh& gt) {
@@ -98,6 +100,7 @@ Accuracy Compare(const TriangleMesh& rec, const TriangleMesh& gt) {
   for (double x : d) a.mean_mm += x * 1000 / d.size();
   std::sort(d.begin(), d.end());
   a.p95_mm = d[d.size() * 95 / 100] * 1000;
+  a.max_mm = d.back() * 1000;
   const std::vector<double> c = to_rec.Distances(gs.points);
   a.completeness_1mm =
       static_cast<double>(std::count_if(c.begin(), c.end(), [](double x) { return x <= 0.001; })) /
@@ -277,40 +280,37 @@ std::vector<MeshView> GtMaskViews(const test::HandScene& scene) {
   return views;
 }
 
-TEST(ReconstructHandMesh, TwoRunsGiveTheSameMesh) {
+// Two runs give the same surface, not always the same triangles: CGAL 5.5's Poisson solution on
+// the same points can differ in its last digits from run to run (measured here: two outcomes,
+// the implicit function 1e-5 relative apart, 0.0002 ml of 367 ml), and the decimation turns that
+// into other triangles of the same surface (0.0007 mm mean, 0.15 mm max apart). Its racy
+// barycentric cache, which made runs differ by garbage values, is filled before the threads
+// read it (cgal_ops.cpp).
+TEST(ReconstructHandMesh, TwoRunsGiveTheSameSurface) {
   const HandCase c = MakeCase({});
   MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
   input.views = GtMaskViews(c.scene);
   MeshSummary sa, sb;
   const TriangleMesh a = ReconstructHandMesh(input, TestOptions(), &sa);
   const TriangleMesh b = ReconstructHandMesh(input, TestOptions(), &sb);
-  ASSERT_EQ(a.faces.size(), b.faces.size());
-  ASSERT_EQ(a.vertices.size(), b.vertices.size());
-  // On a mismatch, say how far apart the runs are, and from which step on.
-  size_t moved = 0, faces_differ = 0;
-  double farthest = 0;
-  for (size_t i = 0; i < a.vertices.size(); ++i) {
-    const double d = (a.vertices[i] - b.vertices[i]).norm();
-    moved += d > 0;
-    farthest = std::max(farthest, d);
-  }
-  for (size_t i = 0; i < a.faces.size(); ++i) faces_differ += a.faces[i] != b.faces[i];
   const auto checksum = [](const TriangleMesh& m) {  // to compare runs, builds and machines
     double sum = 0;
     for (size_t i = 0; i < m.vertices.size(); ++i)
       sum += (i % 101 + 1) * m.vertices[i].cast<double>().dot(Eigen::Vector3d(1, 2, 3));
     return sum;
   };
-  std::printf("mesh checksums %.17g %.17g\n", checksum(a), checksum(b));
-  const auto steps = [](const MeshSummary& s) {
-    return std::to_string(s.poisson_points) + " Poisson points, " +
-           std::to_string(s.mask_carved_points) + " carved, " + std::to_string(s.raw_faces) +
-           " marched faces, " + std::to_string(s.cut_voxels) + " cut voxels, " +
-           std::to_string(s.volume_ml) + " ml";
-  };
-  EXPECT_TRUE(a.faces == b.faces && a.vertices == b.vertices)
-      << moved << " vertices moved (farthest " << farthest << " m), " << faces_differ
-      << " faces differ; run 1: " << steps(sa) << "; run 2: " << steps(sb);
+  const Accuracy ab = Compare(a, b), ba = Compare(b, a);
+  std::printf(
+      "mesh checksums %.17g %.17g; %.6f / %.6f ml; run 1 to run 2 mean %.5f max %.5f mm, back "
+      "mean %.5f max %.5f mm\n",
+      checksum(a), checksum(b), sa.volume_ml, sb.volume_ml, ab.mean_mm, ab.max_mm, ba.mean_mm,
+      ba.max_mm);
+  EXPECT_EQ(sa.final.faces, sb.final.faces);
+  EXPECT_EQ(sa.final.genus, sb.final.genus);
+  EXPECT_EQ(sa.final.watertight, sb.final.watertight);
+  EXPECT_NEAR(sa.volume_ml, sb.volume_ml, 1e-4 * sa.volume_ml);
+  EXPECT_LT(std::max(ab.mean_mm, ba.mean_mm), 0.01);
+  EXPECT_LT(std::max(ab.max_mm, ba.max_mm), 0.5);  // half the sample spacing
 }
 
 TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {
@@ -336,6 +336,47 @@ TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {
   EXPECT_LT(std::abs(carved.volume_ml - gt_ml), std::abs(plain.volume_ml - gt_ml));
   EXPECT_GT(carved.volume_ml, gt_ml * 0.97);  // the masks did not carve into the hand
   CheckHandMesh(c, with, carved, 1.3, 6.5, 0.75);
+}
+
+// The segment stage's masks end at the wrist cut: the forearm beyond it is "not hand" there.
+// Pixels whose first hit on the GT hand lies beyond the cut are cleared.
+void ClearForearm(const RayCaster& gt, const CutPlane& cut, MeshView* v) {
+  const Rigid3d world_from_cam = v->cam_from_world.Inverse();
+  const Eigen::Vector3d centre = world_from_cam.translation;
+  for (int r = 0; r < v->mask.rows; ++r)
+    for (int c = 0; c < v->mask.cols; ++c) {
+      if (v->mask.at<uint8_t>(r, c) == 0) continue;
+      const Eigen::Vector3d dir =
+          world_from_cam.rotation * CameraRayFromImage(v->camera, {c + 0.5, r + 0.5});
+      const RayHit hit = gt.Intersect({centre.cast<float>(), dir.cast<float>()});
+      if (!hit.hit()) continue;
+      const Eigen::Vector3d p = centre + hit.distance * dir;
+      if (cut.normal.dot(p) - cut.offset < 0) v->mask.at<uint8_t>(r, c) = 0;
+    }
+}
+
+TEST(ReconstructHandMesh, MasksEndingAtTheWristCutKeepTheWristsUnderside) {
+  // Seen from behind the cut, the forearm (cleared from the masks) stands in front of the
+  // wrist's underside, which no camera sees: those views must not carve it.
+  const HandCase c = MakeCase({});
+  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  input.views = GtMaskViews(c.scene);
+  MeshSummary whole_s, cut_s;
+  const TriangleMesh whole = ReconstructHandMesh(input, TestOptions(), &whole_s);
+  const RayCaster gt(c.scene.gt.vertices, c.scene.gt.faces);
+  ParallelFor(0, static_cast<int>(input.views.size()),
+              [&](int i) { ClearForearm(gt, c.cut, &input.views[i]); });
+  const TriangleMesh cut = ReconstructHandMesh(input, TestOptions(), &cut_s);
+  const Accuracy a = Compare(whole, c.gt_cut), b = Compare(cut, c.gt_cut);
+  std::printf(
+      "GT masks: mean %.3f p95 %.3f mm, completeness@1mm %.3f, %.1f ml; masks ending at the cut: "
+      "mean %.3f p95 %.3f mm, completeness@1mm %.3f, %.1f ml; forearm on the table %d\n",
+      a.mean_mm, a.p95_mm, a.completeness_1mm, whole_s.volume_ml, b.mean_mm, b.p95_mm,
+      b.completeness_1mm, cut_s.volume_ml, cut_s.forearm_on_support);
+  EXPECT_TRUE(cut_s.forearm_on_support);
+  EXPECT_NEAR(cut_s.volume_ml, whole_s.volume_ml, 0.01 * whole_s.volume_ml);
+  EXPECT_LT(b.mean_mm, a.mean_mm + 0.05);
+  EXPECT_GT(b.completeness_1mm, a.completeness_1mm - 0.01);
 }
 
 TEST(ReconstructHandMesh, OneBadMaskDoesNotCutAFingerOff) {

@@ -25,7 +25,9 @@
 //  2. points averaged in voxels of sample_spacing_mm (position and normal) — also the Poisson
 //     spacing; ≥ 8 samples across a 15 mm finger needs sample_spacing_mm ≤ 1.9;
 //  3. mask carving (with views and carve_min_views > 0): samples outside the mask hull go (MVS
-//     outliers off the silhouettes);
+//     outliers off the silhouettes); a view behind the wrist cut has no say in the forearm's
+//     shadow (mesh/wrist_section.h: the forearm and sleeve, "not hand" in its mask, stand in front
+//     of the unseen underside of the wrist);
 //  4. with a wrist cut: a disc of points just proximal to the cut plane (the convex hull of the
 //     points next to it) with normals pointing out of the hand, so that Poisson closes the wrist
 //     there;
@@ -202,6 +204,7 @@ struct MeshSummary {
   size_t flipped_normals = 0;  // re-oriented toward their cameras
   size_t poisson_points = 0;   // after voxel averaging, plus cap points
   size_t cap_points = 0;
+  bool forearm_on_support = false;  // the wrist rests on a support plane (mesh/wrist_section.h)
   int support_clips = 0;      // support planes bounding the surface
   int carve_views = 0;        // views whose mask bounds the surface (non-empty masks)
   size_t carved_samples = 0;  // samples outside the mask hull, dropped
