@@ -77,11 +77,21 @@
 // separation min 0.86 -> 0.95, MPJPE 4.51 -> 4.05 mm; hand24 mean 2.177 -> 1.667, p95 7.56 ->
 // 6.16, completeness@1 0.533 -> 0.595, F@1 0.497 -> 0.576, separation 0.80 -> 0.95, MPJPE 4.53 ->
 // 3.94; spread50 mean 2.125 -> 1.613, F@1 0.514 -> 0.613. The Hausdorff distance does not move
-// (spread25 21.68 both, hand24 21.51 -> 21.59): it is set at the wrist cap, which the prior does
-// not touch. The palm's
+// (spread25 21.68 both, hand24 21.51 -> 21.59): it is set under the wrist, which the prior does
+// not touch (next paragraph). The palm's
 // edge and the thumb's base (CMC-MCP) are left alone: under the MCP knuckles the curtain stays
 // (extending the proximal bones' slabs 30 % toward the palm changed nothing: the palm is the
 // nearer part there).
+// Forearm shadow (step 3): the masks call the forearm beyond the cut "not hand", so the views
+// behind the cut carved the unseen underside of a wrist lying on the table into a slope from the
+// cap's top down to the table (up to 26 mm off). Measured on the bench's workspaces (mesh stage
+// alone, eval against GT, before -> after): mean accuracy spread25 1.665 -> 1.560, spread50 1.607
+// -> 1.443, spread100 1.576 -> 1.644, curl50 2.938 -> 3.043 mm; completeness mean 1.453 -> 1.263,
+// 1.452 -> 1.136, 1.407 -> 1.058, 2.415 -> 2.287 mm; Hausdorff 21.4 -> 20.1, 27.0 -> 18.2, 26.4 ->
+// 18.3, 26.6 -> 25.6 mm; F@1 0.585 -> 0.587, 0.618 -> 0.623, 0.677 -> 0.667, 0.533 -> 0.525. On
+// spread100 and curl50 side views still carve part of it: their segment masks miss a band of the
+// wrist's side next to the table (probably the points within segment.plane_distance_mm of the
+// table, which the segment stage removes with the table).
 // Handles are always cut, never filled: a pinhole through a thin sheet becomes a slit to the
 // sheet's edge rather than a filled hole.
 // Where fingers really touch (a loop in GT too) the loop is cut all the same, at its weakest
