@@ -89,9 +89,10 @@
 // -> 1.443, spread100 1.576 -> 1.644, curl50 2.938 -> 3.043 mm; completeness mean 1.453 -> 1.263,
 // 1.452 -> 1.136, 1.407 -> 1.058, 2.415 -> 2.287 mm; Hausdorff 21.4 -> 20.1, 27.0 -> 18.2, 26.4 ->
 // 18.3, 26.6 -> 25.6 mm; F@1 0.585 -> 0.587, 0.618 -> 0.623, 0.677 -> 0.667, 0.533 -> 0.525. On
-// spread100 and curl50 side views still carve part of it (spread100: a point 3 mm above the GT
-// wrist's bottom lies 2.8-4 mm outside the segment masks of four side views; not yet checked
-// against the GT masks; segment.plane_distance_mm 2 -> 1 changed nothing).
+// spread100 and curl50 side views still carve part of it: the segment masks end short of the
+// cut on the wrist's lower side (spread100: a point 3 mm above the GT wrist's bottom is inside the
+// GT masks of views 074-077 and 013 and 2-48 px outside ours;
+// bench/results/renders/spread100-view077-wrist-mask-s9.png).
 // Handles are always cut, never filled: a pinhole through a thin sheet becomes a slit to the
 // sheet's edge rather than a filled hole.
 // Where fingers really touch (a loop in GT too) the loop is cut all the same, at its weakest
