@@ -51,7 +51,7 @@ MaskHull::MaskHull(const std::vector<MeshView>& views, int min_views, const Wris
     v.width = in.mask.cols;
     v.height = in.mask.rows;
     v.sdf = SignedDistancePx(in.mask);
-    v.centre = in.cam_from_world.Inverse().translation;
+    v.centre = CameraCenter(in.cam_from_world);
     views_.push_back(std::move(v));
   }
 }

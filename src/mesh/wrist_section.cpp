@@ -87,26 +87,26 @@ WristSection MakeWristSection(const CutPlane& cut, const std::vector<CutPlane>& 
   s.on_support = !feet.empty();
   for (const auto& p : feet) in_plane.push_back(s.InPlane(p));
   s.forearm = ConvexHull(in_plane);
+  for (size_t i = 0; i < s.forearm.size(); ++i) {
+    const Eigen::Vector2d e0 = s.forearm[i], edge = s.forearm[(i + 1) % s.forearm.size()] - e0;
+    if (edge.norm() == 0) continue;
+    const Eigen::Vector2d inward = Eigen::Vector2d(-edge.y(), edge.x()).normalized();
+    s.forearm_edges.push_back({inward, inward.dot(e0)});
+  }
   return s;
 }
 
 bool WristSection::ForearmHides(const Eigen::Vector3d& p, const Eigen::Vector3d& camera,
                                 double margin) const {
-  if (forearm.empty()) return false;
+  if (forearm_edges.empty()) return false;
   const double wp = offset - normal.dot(p), wc = offset - normal.dot(camera);  // > 0: beyond
   if (!(wp < 0 && wc > 0)) return false;
   // The part of the segment beyond the cut, in the plane's coordinates: from the crossing a to
   // the camera b. Cyrus-Beck clipping against the section's edges, each moved out by margin.
   const Eigen::Vector2d a = InPlane(p + (wp / (wp - wc)) * (camera - p)), b = InPlane(camera);
   double t0 = 0, t1 = 1;
-  for (size_t i = 0; i < forearm.size(); ++i) {
-    const Eigen::Vector2d e0 = forearm[i], e1 = forearm[(i + 1) % forearm.size()];
-    const Eigen::Vector2d edge = e1 - e0;
-    const double length = edge.norm();
-    if (length == 0) continue;
-    // Inside: the left of the edge, distance >= -margin.
-    auto side = [&](const Eigen::Vector2d& q) { return Cross(e0, e1, q) / length + margin; };
-    const double sa = side(a), sb = side(b);
+  for (const Edge& e : forearm_edges) {
+    const double sa = e.inward.dot(a) - e.offset + margin, sb = e.inward.dot(b) - e.offset + margin;
     if (sa < 0 && sb < 0) return false;
     if (sa < 0) t0 = std::max(t0, sa / (sa - sb));
     if (sb < 0) t1 = std::min(t1, sa / (sa - sb));

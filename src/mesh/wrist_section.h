@@ -25,6 +25,12 @@ struct WristSection {
   std::vector<Eigen::Vector2d> hull;     // counter-clockwise in (u, v); empty: no section
   std::vector<Eigen::Vector2d> forearm;  // the hull and the samples' feet on a support plane
   bool on_support = false;               // the forearm reaches down to a support plane
+  // The forearm polygon's edges as half-planes: inside where inward . q >= offset (unit inward).
+  struct Edge {
+    Eigen::Vector2d inward;
+    double offset = 0;
+  };
+  std::vector<Edge> forearm_edges;
 
   Eigen::Vector2d InPlane(const Eigen::Vector3d& x) const { return {u.dot(x), v.dot(x)}; }
   // The point of the plane `beyond` proximal to the cut at in-plane coordinates (a, b).

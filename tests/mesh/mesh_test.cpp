@@ -341,13 +341,13 @@ TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {
 // The segment stage's masks end at the wrist cut: the forearm beyond it is "not hand" there.
 // Pixels whose first hit on the GT hand lies beyond the cut are cleared.
 void ClearForearm(const RayCaster& gt, const CutPlane& cut, MeshView* v) {
-  const Rigid3d world_from_cam = v->cam_from_world.Inverse();
-  const Eigen::Vector3d centre = world_from_cam.translation;
+  const Eigen::Quaterniond world_from_cam = v->cam_from_world.rotation.conjugate();
+  const Eigen::Vector3d centre = CameraCenter(v->cam_from_world);
   for (int r = 0; r < v->mask.rows; ++r)
     for (int c = 0; c < v->mask.cols; ++c) {
       if (v->mask.at<uint8_t>(r, c) == 0) continue;
       const Eigen::Vector3d dir =
-          world_from_cam.rotation * CameraRayFromImage(v->camera, {c + 0.5, r + 0.5});
+          world_from_cam * CameraRayFromImage(v->camera, {c + 0.5, r + 0.5});
       const RayHit hit = gt.Intersect({centre.cast<float>(), dir.cast<float>()});
       if (!hit.hit()) continue;
       const Eigen::Vector3d p = centre + hit.distance * dir;
