@@ -18,6 +18,7 @@
 #include "handrig/geometry/marching_cubes.h"
 #include "mask_hull.h"
 #include "tube_prior.h"
+#include "visibility.h"
 #include "wrist_section.h"
 
 namespace handrig {
@@ -47,16 +48,37 @@ size_t OrientNormalsTowardCameras(const MeshInput& in, std::vector<Eigen::Vector
   return flipped;
 }
 
+// Voxel-averaged hand points; cameras: the union of the cameras that saw the voxel's points
+// (visibility indices; empty for a point nobody saw, such as the wrist cap's).
 struct Samples {
   std::vector<Eigen::Vector3d> points, normals;
+  std::vector<std::vector<uint32_t>> cameras;
+
+  void Add(const Eigen::Vector3d& p, const Eigen::Vector3d& n, std::vector<uint32_t> seen_by) {
+    points.push_back(p);
+    normals.push_back(n);
+    cameras.push_back(std::move(seen_by));
+  }
+  // Keeps the samples whose point passes `keep`; returns how many went.
+  template <class Pred>
+  size_t KeepIf(Pred keep) {
+    Samples kept;
+    for (size_t i = 0; i < points.size(); ++i)
+      if (keep(points[i])) kept.Add(points[i], normals[i], std::move(cameras[i]));
+    const size_t removed = points.size() - kept.points.size();
+    *this = std::move(kept);
+    return removed;
+  }
 };
 
 // Mean position and mean normal per voxel of size `voxel` (noise down, density even).
 Samples VoxelAverage(const std::vector<Eigen::Vector3d>& pts,
-                     const std::vector<Eigen::Vector3d>& normals, double voxel) {
+                     const std::vector<Eigen::Vector3d>& normals,
+                     const std::vector<std::vector<uint32_t>>& visibility, double voxel) {
   struct Acc {
     Eigen::Vector3d p = Eigen::Vector3d::Zero(), n = Eigen::Vector3d::Zero();
     int count = 0;
+    std::vector<uint32_t> cameras;
   };
   auto key = [voxel](const Eigen::Vector3d& p) {
     const int64_t x = static_cast<int64_t>(std::floor(p.x() / voxel)) & 0x1FFFFF;
@@ -71,12 +93,15 @@ Samples VoxelAverage(const std::vector<Eigen::Vector3d>& pts,
     a.p += pts[i];
     a.n += normals[i];
     ++a.count;
+    if (!visibility.empty())
+      a.cameras.insert(a.cameras.end(), visibility[i].begin(), visibility[i].end());
   }
   Samples out;
-  for (const auto& [k, a] : grid) {
+  for (auto& [k, a] : grid) {
     if (a.n.norm() < 1e-9) continue;  // opposite normals cancel: a thin sheet, skip
-    out.points.push_back(a.p / a.count);
-    out.normals.push_back(a.n.normalized());
+    std::sort(a.cameras.begin(), a.cameras.end());
+    a.cameras.erase(std::unique(a.cameras.begin(), a.cameras.end()), a.cameras.end());
+    out.Add(a.p / a.count, a.n.normalized(), std::move(a.cameras));
   }
   return out;
 }
@@ -92,8 +117,7 @@ size_t AddCapPoints(const mesh_internal::WristSection& section, double spacing, 
   for (double a = box.min().x(); a <= box.max().x(); a += spacing)
     for (double b = box.min().y(); b <= box.max().y(); b += spacing) {
       if (!mesh_internal::InsideConvex(section.hull, {a, b})) continue;
-      s->points.push_back(section.At(a, b, beyond));
-      s->normals.push_back(-section.normal);
+      s->Add(section.At(a, b, beyond), -section.normal, {});
       ++added;
     }
   return added;
@@ -235,15 +259,7 @@ struct HandBound {
 
 // Drops the samples outside the mask hull (MVS outliers off the hand's silhouettes).
 size_t RemoveCarvedSamples(const mesh_internal::MaskHull& hull, double margin, Samples* s) {
-  Samples kept;
-  for (size_t i = 0; i < s->points.size(); ++i) {
-    if (hull.SignedDistance(s->points[i]) > margin) continue;
-    kept.points.push_back(s->points[i]);
-    kept.normals.push_back(s->normals[i]);
-  }
-  const size_t removed = s->points.size() - kept.points.size();
-  *s = std::move(kept);
-  return removed;
+  return s->KeepIf([&](const Eigen::Vector3d& p) { return hull.SignedDistance(p) <= margin; });
 }
 
 // The grid that holds the meshed region: the bound's box and two voxels more (its border points
@@ -282,12 +298,8 @@ struct BoundCounts {
   }
 };
 
-// The meshed function max(Poisson, bound) on a grid of `voxel` (model units, < 0 inside). The
-// bound is evaluated only where Poisson is inside or within two voxels of its surface (elsewhere
-// the maximum is outside anyway).
-mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound, double voxel,
-                                        double spacing, BoundCounts* counts) {
-  mesh_internal::ValueGrid g = MakeGrid(bound.box, voxel);
+// Poisson's indicator function on the grid as a signed distance (model units, < 0 inside).
+void PoissonDistances(const Samples& s, double spacing, mesh_internal::ValueGrid* g) {
   std::vector<Eigen::Vector3d> probes;
   const size_t step = std::max<size_t>(1, s.points.size() / 4000);
   for (size_t i = 0; i < s.points.size(); i += step) {
@@ -295,32 +307,61 @@ mesh_internal::ValueGrid SampleImplicit(const Samples& s, const HandBound& bound
     probes.push_back(s.points[i] + spacing * s.normals[i]);
   }
   mesh_internal::PoissonValues poisson =
-      mesh_internal::EvaluatePoisson(s.points, s.normals, g.origin, voxel, g.n, probes);
+      mesh_internal::EvaluatePoisson(s.points, s.normals, g->origin, g->voxel, g->n, probes);
   const double scale = PoissonScale(spacing, poisson.probes);
-  g.values = std::move(poisson.grid);
+  g->values = std::move(poisson.grid);
+  for (float& v : g->values) v = static_cast<float>(v / scale);
+}
+
+// The visibility mesher's solid on the grid (mesh/visibility.h). A sample is seen from its
+// cameras; one no camera saw (the wrist cap, a cloud without .vis) from a point 10 spacings out
+// along its normal.
+void VisibilityDistances(const Samples& s, const std::vector<Eigen::Vector3d>& camera_centres,
+                         double spacing, const mesh_internal::VisibilityParams& params,
+                         mesh_internal::ValueGrid* g, MeshSummary* summary) {
+  mesh_internal::SightLines lines;
+  lines.points = s.points;
+  lines.eyes.resize(s.points.size());
+  for (size_t i = 0; i < s.points.size(); ++i) {
+    for (uint32_t c : s.cameras[i])
+      if (c < camera_centres.size()) lines.eyes[i].push_back(camera_centres[c]);
+    if (lines.eyes[i].empty()) lines.eyes[i].push_back(s.points[i] + 10 * spacing * s.normals[i]);
+  }
+  mesh_internal::VisibilityStats stats;
+  g->values = mesh_internal::EvaluateVisibility(lines, g->origin, g->voxel, g->n, params, &stats);
+  summary->visibility_lines = stats.lines;
+  summary->visibility_cells = stats.cells;
+  summary->visibility_inside_cells = stats.inside_cells;
+  spdlog::info(
+      "mesh: visibility: {} vertices, {} tetrahedra ({:.1f} s), {} lines of sight ({:.1f} s), "
+      "cut: {} inside ({:.1f} s), {} surface facets on the grid ({:.1f} s)",
+      stats.vertices, stats.cells, stats.seconds_delaunay, stats.lines, stats.seconds_lines,
+      stats.inside_cells, stats.seconds_cut, stats.surface_facets, stats.seconds_grid);
+}
+
+// max(surface, bound) at the grid points. The bound is evaluated only where the surface is
+// inside or within two voxels of it (elsewhere the maximum is outside anyway).
+void ApplyBound(const HandBound& bound, mesh_internal::ValueGrid* grid, BoundCounts* counts) {
+  mesh_internal::ValueGrid& g = *grid;
   std::vector<BoundCounts> slab_counts(g.n[2]);
   ParallelFor(0, g.n[2], [&](int k) {
     BoundCounts& c = slab_counts[k];
     for (int j = 0; j < g.n[1]; ++j)
       for (int i = 0; i < g.n[0]; ++i) {
         float& v = g.values[g.Index(i, j, k)];
-        double d = v / scale;
-        if (d < 2 * voxel) {
-          BoundTerm term = BoundTerm::kNone;
-          const double b = bound(g.Point(i, j, k), &term);
-          if (d < 0 && b > 0) {
-            c.by_masks += term == BoundTerm::kMask;
-            c.by_free_space += term == BoundTerm::kFreeSpace;
-            c.by_tube += term == BoundTerm::kTube;
-            c.by_planes_or_box += term == BoundTerm::kPlane || term == BoundTerm::kBox;
-          }
-          d = std::max(d, b);
+        if (v >= 2 * g.voxel) continue;
+        BoundTerm term = BoundTerm::kNone;
+        const double b = bound(g.Point(i, j, k), &term);
+        if (v < 0 && b > 0) {
+          c.by_masks += term == BoundTerm::kMask;
+          c.by_free_space += term == BoundTerm::kFreeSpace;
+          c.by_tube += term == BoundTerm::kTube;
+          c.by_planes_or_box += term == BoundTerm::kPlane || term == BoundTerm::kBox;
         }
-        v = static_cast<float>(d);
+        v = static_cast<float>(std::max<double>(v, b));
       }
   });
   for (const BoundCounts& c : slab_counts) *counts += c;
-  return g;
 }
 
 // The surface of the grid's values by marching cubes (trilinear between the grid points, values
@@ -484,9 +525,6 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   const auto t0 = Clock::now();
   MeshSummary summary;
   summary.method = EnumToString(options.method);
-  if (options.method == MeshMethod::kVisibility)
-    throw Error("mesh: method visibility is not implemented yet",
-                "only the Poisson mesher exists so far", "use --set mesh.method=poisson");
   const PointCloud& cloud = in.points;
   summary.input_points = cloud.size();
   if (cloud.size() < static_cast<size_t>(options.min_points))
@@ -508,18 +546,13 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   }
   summary.flipped_normals = OrientNormalsTowardCameras(in, &normals);
   const double spacing = options.sample_spacing_mm * mm;
-  Samples samples = VoxelAverage(pts, normals, spacing);
+  Samples samples = VoxelAverage(pts, normals, in.visibility, spacing);
   HandBound bound;
   std::optional<mesh_internal::WristSection> section;
   if (in.wrist_cut) {
-    // Samples beyond the cut would bulge the Poisson surface past the cap.
-    Samples kept;
-    for (size_t i = 0; i < samples.points.size(); ++i)
-      if (in.wrist_cut->normal.dot(samples.points[i]) - in.wrist_cut->offset >= 0) {
-        kept.points.push_back(samples.points[i]);
-        kept.normals.push_back(samples.normals[i]);
-      }
-    samples = std::move(kept);
+    // Samples beyond the cut would bulge the surface past the cap.
+    const CutPlane& cut = *in.wrist_cut;
+    samples.KeepIf([&](const Eigen::Vector3d& p) { return cut.normal.dot(p) - cut.offset >= 0; });
     section =
         mesh_internal::MakeWristSection(*in.wrist_cut, in.support_planes, samples.points, spacing);
   }
@@ -539,7 +572,7 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   }
   for (const CutPlane& plane : in.support_planes) bound.planes.push_back(plane);
   summary.support_clips = static_cast<int>(in.support_planes.size());
-  summary.poisson_points = samples.points.size();
+  summary.surface_samples = samples.points.size();
   if (samples.points.size() < static_cast<size_t>(options.min_points) / 4)
     throw Error("mesh: too few hand samples left (" + std::to_string(samples.points.size()) + ")",
                 std::to_string(summary.carved_samples) + " were outside the hand masks",
@@ -571,12 +604,18 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   auto t = Clock::now();
   const double voxel = options.grid_voxel_mm * mm;
   BoundCounts counts;
-  mesh_internal::ValueGrid grid = SampleImplicit(samples, bound, voxel, spacing, &counts);
+  mesh_internal::ValueGrid grid = MakeGrid(bound.box, voxel);
+  if (options.method == MeshMethod::kPoisson)
+    PoissonDistances(samples, spacing, &grid);
+  else
+    VisibilityDistances(samples, in.camera_centres, spacing,
+                        {options.visibility_quality_weight, 0.5 * spacing}, &grid, &summary);
+  ApplyBound(bound, &grid, &counts);
   summary.grid_points = grid.size();
   summary.mask_carved_points = counts.by_masks;
   summary.freespace_carved_points = counts.by_free_space;
   summary.tube_carved_points = counts.by_tube;
-  summary.seconds_poisson = Seconds(t);
+  summary.seconds_surface = Seconds(t);
   t = Clock::now();
   const auto topology = mesh_internal::MakeBallTopology(&grid, static_cast<float>(0.5 * voxel),
                                                         static_cast<float>(-0.5 * voxel));
@@ -596,14 +635,15 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   grid = {};
   summary.raw_faces = mesh.faces.size();
   spdlog::info(
-      "mesh: Poisson on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
-      "{} inside Poisson carved by masks, {} by the free space of {} depth maps, {} by {} finger "
+      "mesh: {} on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
+      "{} inside the surface carved by masks, {} by the free space of {} depth maps, {} by {} "
+      "finger "
       "tubes ({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, "
       "{:.1f} s) -> {} faces",
-      summary.poisson_points, summary.cap_points, summary.carved_samples, summary.carve_views,
-      summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
+      summary.method, summary.surface_samples, summary.cap_points, summary.carved_samples,
+      summary.carve_views, summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
       summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,
-      summary.tube_bones_used, summary.seconds_poisson, summary.raw_components,
+      summary.tube_bones_used, summary.seconds_surface, summary.raw_components,
       summary.cavities_filled, summary.handles_cut, summary.cut_voxels, summary.seconds_topology,
       summary.raw_faces);
   MeshStats stats = AnalyseMesh(mesh);
@@ -675,7 +715,7 @@ nlohmann::json ToJson(const MeshSummary& s) {
   return {{"method", s.method},
           {"input_points", s.input_points},
           {"flipped_normals", s.flipped_normals},
-          {"poisson_points", s.poisson_points},
+          {"surface_samples", s.surface_samples},
           {"cap_points", s.cap_points},
           {"forearm_on_support", s.forearm_on_support},
           {"support_clips", s.support_clips},
@@ -687,6 +727,9 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"tube_carved_points", s.tube_carved_points},
           {"tube_bones_used", s.tube_bones_used},
           {"tube_bones", TubeBonesJson(s.tube_bones)},
+          {"visibility_lines", s.visibility_lines},
+          {"visibility_cells", s.visibility_cells},
+          {"visibility_inside_cells", s.visibility_inside_cells},
           {"grid_points", s.grid_points},
           {"dropped_voxels", s.dropped_voxels},
           {"cavities_filled", s.cavities_filled},
@@ -702,7 +745,7 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"genus", s.final.genus},
           {"watertight", s.final.watertight},
           {"volume_ml", s.volume_ml},
-          {"seconds_poisson", s.seconds_poisson},
+          {"seconds_surface", s.seconds_surface},
           {"seconds_topology", s.seconds_topology},
           {"seconds_cleanup", s.seconds_cleanup},
           {"seconds", s.seconds_total},

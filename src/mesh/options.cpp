@@ -31,6 +31,8 @@ void MeshOptions::Describe(Fields& f) {
     "mm (0.92: spread evenly over that band)");
   f("tube_min_arc_deg", tube_min_arc_deg,
     "tube prior: a bone whose samples cover less arc about its axis is skipped, degrees");
+  f("visibility_quality_weight", visibility_quality_weight,
+    "method visibility: the cost of cutting a badly shaped Delaunay facet, in lines of sight");
 }
 
 void MeshOptions::Check() const {
@@ -59,6 +61,8 @@ void MeshOptions::Check() const {
           "in (0, 1.6) (the fit's inlier distance)");
   Require(tube_min_arc_deg >= 30 && tube_min_arc_deg <= 360, "mesh.tube_min_arc_deg",
           "in [30, 360]");
+  Require(visibility_quality_weight >= 0 && visibility_quality_weight <= 1000,
+          "mesh.visibility_quality_weight", "in [0, 1000]");
 }
 
 }  // namespace handrig

@@ -85,6 +85,8 @@ TEST(ReconstructHandMesh, BadInputFailsClearly) {
   visibility.method = MeshMethod::kVisibility;
   EXPECT_THROW(ReconstructHandMesh({few, vis, centres, std::nullopt, 1}, visibility, nullptr),
                Error);
+  visibility.visibility_quality_weight = -1;
+  EXPECT_THROW(visibility.Check(), InputError);
 }
 
 struct Accuracy {
@@ -153,11 +155,11 @@ void CheckHandMesh(const HandCase& c, const TriangleMesh& mesh, const MeshSummar
               AnalyseMesh(c.gt_cut).watertight);
   std::printf(
       "%zu points -> %zu faces, %zu vertices, genus %d, %s, %.1f ml (GT %.1f ml); accuracy mean "
-      "%.3f mm, p95 %.3f mm, completeness@1mm %.3f; Poisson %.1f s, total %.1f s\n",
+      "%.3f mm, p95 %.3f mm, completeness@1mm %.3f; surface %.1f s, total %.1f s\n",
       s.input_points, s.final.faces, s.final.vertices, s.final.genus,
       s.final.watertight ? "watertight" : "NOT watertight", s.volume_ml,
       AnalyseMesh(c.gt_cut).volume * 1e6, a.mean_mm, a.p95_mm, a.completeness_1mm,
-      s.seconds_poisson, s.seconds_total);
+      s.seconds_surface, s.seconds_total);
   EXPECT_EQ(s.final.components, 1);
   EXPECT_TRUE(s.final.watertight);
   EXPECT_EQ(s.final.genus, 0);  // no fingers touch in these captures
@@ -219,6 +221,38 @@ TEST(ReconstructHandMesh, PoissonFromAllRoundPointsMeetsTheIssueTargets) {
   MeshSummary s;
   const TriangleMesh mesh = ReconstructHandMesh(
       {c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, TestOptions(), &s);
+  CheckHandMesh(c, mesh, s, 0.4, 1.2, 0.90);
+}
+
+// The visibility mesher on the same capture: the surface follows the seen points as closely as
+// Poisson's; under the palm, which no camera saw, the minimum cut closes the hand with the
+// cheapest lid instead of Poisson's bulge down to the table.
+TEST(ReconstructHandMesh, VisibilityFromVisibleHandPointsMatchesTheGroundTruth) {
+  const HandCase c = MakeCase({});
+  MeshOptions options = TestOptions();
+  options.method = MeshMethod::kVisibility;
+  MeshSummary s;
+  const TriangleMesh mesh =
+      ReconstructHandMesh({c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, options, &s);
+  EXPECT_EQ(s.method, "visibility");
+  EXPECT_GT(s.visibility_lines, c.points.size());
+  EXPECT_GT(s.visibility_inside_cells, 1000u);
+  CheckHandMesh(c, mesh, s, 2.4, 9.5, 0.70);  // measured 2.13 mm, 8.74 mm, 0.74
+}
+
+// Points all round the hand, most of them seen by no camera (the scene's visibility covers the
+// visible ones only): those are seen along their normals.
+TEST(ReconstructHandMesh, VisibilityFromAllRoundPointsMeetsTheIssueTargets) {
+  test::SceneOptions o;
+  o.only_visible = false;
+  o.hand_samples = 80000;
+  o.flipped_normals = 0;
+  const HandCase c = MakeCase(o);
+  MeshOptions options = TestOptions();
+  options.method = MeshMethod::kVisibility;
+  MeshSummary s;
+  const TriangleMesh mesh =
+      ReconstructHandMesh({c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, options, &s);
   CheckHandMesh(c, mesh, s, 0.4, 1.2, 0.90);
 }
 

@@ -66,13 +66,13 @@
 // views saw through (tests/mesh/free_space_test: two fingers 5 mm apart on a table), not that
 // curtain; within freespace_margin_mm of the table a thin film of web is left (nothing proves it
 // empty). Measured (k = 2, 1 mm): spread25 mean 2.047 -> 2.054 mm, F@1 0.531 -> 0.530, handles
-// cut 39 -> 60, middle-ring apart (eval) 0.88 -> 0.93; hand24 mean 2.185 -> 2.177 mm, F@1 0.500 -> 0.497, ring-pinky apart 0.93 ->
-// 0.95: no measurable accuracy change (on hand24 the free space carves 6 k grid points more than
-// the masks alone, 323.6 k against 317.6 k).
-// Tube prior (tube_prior, on by default; tests/mesh/tube_prior_test: two fingers and a palm on a
-// table, seen from above: 317 mm^3 of the crevices under the fingers filled -> 0, error along the
-// fingers mean 0.72 -> 0.39 mm, max 5.07 -> 1.84 mm). Measured with the defaults (mesh, then
-// skeleton, against GT; all 14 bones fitted on both, inlier RMS <= 0.82 mm): spread25 mean 2.054
+// cut 39 -> 60, middle-ring apart (eval) 0.88 -> 0.93; hand24 mean 2.185 -> 2.177 mm, F@1 0.500 ->
+// 0.497, ring-pinky apart 0.93 -> 0.95: no measurable accuracy change (on hand24 the free space
+// carves 6 k grid points more than the masks alone, 323.6 k against 317.6 k). Tube prior
+// (tube_prior, on by default; tests/mesh/tube_prior_test: two fingers and a palm on a table, seen
+// from above: 317 mm^3 of the crevices under the fingers filled -> 0, error along the fingers mean
+// 0.72 -> 0.39 mm, max 5.07 -> 1.84 mm). Measured with the defaults (mesh, then skeleton, against
+// GT; all 14 bones fitted on both, inlier RMS <= 0.82 mm): spread25 mean 2.054
 // -> 1.616 mm, p95 7.25 -> 6.34, completeness@1 0.573 -> 0.629, F@1 0.530 -> 0.604, finger
 // separation min 0.86 -> 0.95, MPJPE 4.51 -> 4.05 mm; hand24 mean 2.177 -> 1.667, p95 7.56 ->
 // 6.16, completeness@1 0.533 -> 0.595, F@1 0.497 -> 0.576, separation 0.80 -> 0.95, MPJPE 4.53 ->
@@ -97,11 +97,23 @@
 // sheet's edge rather than a filled hole.
 // Where fingers really touch (a loop in GT too) the loop is cut all the same, at its weakest
 // cross-section, which need not be the contact.
-// method visibility (Delaunay + s-t graph cut with lines of sight) is not implemented yet: it
-// throws Error saying so.
+// Method visibility replaces step 5's Poisson function by the solid of mesh/visibility.h (a
+// Delaunay triangulation of the samples labelled by a minimum s-t cut over the lines of sight
+// from each sample's cameras, Labatut et al. 2009); every other step is shared. Samples no
+// camera saw (the wrist cap's) are seen along their normals. Where no line of sight passed (the
+// palm on the table, a raised wrist's underside) the cut closes the hand with its cheapest lid,
+// a few mm above the unseen skin, where Poisson bulges down to the table and is clipped there.
+// Measured (tests: synthetic hand points; bench workspaces: mesh stage, eval against GT; Poisson
+// -> visibility): exact points all round, mean 0.118 -> 0.303 mm, p95 0.306 -> 0.742 mm; exact
+// points seen from above, mean 1.11 -> 2.13 mm, p95 5.6 -> 8.7 mm; spread50 mean 1.443 ->
+// 1.650 mm, median 0.729 -> 0.661 mm, completeness mean 1.136 -> 1.719 mm, F@1 0.623 -> 0.614,
+// fingers apart 0.93 -> 0.86; curl50 mean 3.04 -> 3.02 mm, F@1 0.525 -> 0.521. Poisson stays
+// the default. A deeper inside tetrahedron (5 or 15 mm behind the sample instead of half a
+// spacing) made spread50 worse (mean 1.89, 2.07 mm); visibility_quality_weight 0.2 / 5: mean
+// 1.660 / 1.614 mm, median 0.687 / 0.555 mm, fingers apart 0.84 / 0.82.
 //
 // Errors: InputError for bad options; Error when there are too few points, no normals, or
-// Poisson fails.
+// Poisson fails, or (visibility) the samples do not span a volume.
 #include <Eigen/Core>
 #include <cstdint>
 #include <nlohmann/json.hpp>
@@ -140,8 +152,8 @@ struct MeshOptions {
   double carve_margin_mm = 1;  // tolerance of the mask borders, mm
   // Free-space carving (needs MeshView::depth): space that at least freespace_min_views depth
   // maps see through (in front of their surface by more than freespace_margin_mm) is not hand.
-  int freespace_min_views = 2;       // 0: no free-space carving
-  double freespace_margin_mm = 1;    // along the view's z; ~3x the MVS depth noise
+  int freespace_min_views = 2;         // 0: no free-space carving
+  double freespace_margin_mm = 1;      // along the view's z; ~3x the MVS depth noise
   int freespace_depth_downsample = 2;  // the stage wrapper min-pools the depth maps by this
   // Finger tube prior (needs MeshInput::joints, mesh/tube_prior.h): unseen space in a finger
   // bone's slab, nearer to its fitted axis than to any other hand part and farther from it than
@@ -150,6 +162,10 @@ struct MeshOptions {
   double tube_margin_mm = 1.5;    // beyond the fitted radius
   double tube_max_rms_mm = 0.9;   // circle fits with a larger inlier RMS are skipped (< 1.6)
   double tube_min_arc_deg = 120;  // ... or whose inliers cover less arc about the axis
+  // method visibility (mesh/visibility.h): the smoothness of one Delaunay facet, in lines of
+  // sight (Labatut et al. 2009: larger closes unseen parts more smoothly, smaller follows the
+  // samples more closely).
+  double visibility_quality_weight = 1;
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
@@ -213,14 +229,14 @@ struct MeshSummary {
   std::string method;
   size_t input_points = 0;
   size_t flipped_normals = 0;  // re-oriented toward their cameras
-  size_t poisson_points = 0;   // after voxel averaging, plus cap points
+  size_t surface_samples = 0;  // after voxel averaging, plus cap points
   size_t cap_points = 0;
   bool forearm_on_support = false;  // the wrist rests on a support plane (mesh/wrist_section.h)
-  int support_clips = 0;      // support planes bounding the surface
-  int carve_views = 0;        // views whose mask bounds the surface (non-empty masks)
-  size_t carved_samples = 0;  // samples outside the mask hull, dropped
-  int freespace_views = 0;    // views whose depth map bounds the surface (some valid depth)
-  size_t mask_carved_points = 0;       // grid points inside Poisson set outside by the masks
+  int support_clips = 0;            // support planes bounding the surface
+  int carve_views = 0;              // views whose mask bounds the surface (non-empty masks)
+  size_t carved_samples = 0;        // samples outside the mask hull, dropped
+  int freespace_views = 0;          // views whose depth map bounds the surface (some valid depth)
+  size_t mask_carved_points = 0;    // grid points inside the surface set outside by the masks
   size_t freespace_carved_points = 0;  // ... by the free space (the larger of the two decides)
   size_t tube_carved_points = 0;       // ... by the finger tube prior
   // Per finger bone tried by the tube prior: the fit, and why it was skipped (empty: used).
@@ -232,6 +248,8 @@ struct MeshSummary {
   };
   std::vector<TubeBone> tube_bones;
   int tube_bones_used = 0;
+  // method visibility: lines of sight traced, Delaunay tetrahedra, those the cut put inside.
+  size_t visibility_lines = 0, visibility_cells = 0, visibility_inside_cells = 0;
   size_t grid_points = 0;     // points of the sampled implicit function
   int raw_components = 0;     // 6-components of the grid's inside set (1 kept)
   size_t dropped_voxels = 0;  // inside voxels of the others
@@ -243,7 +261,7 @@ struct MeshSummary {
   int holes_left = 0;
   MeshStats final;
   double volume_ml = 0;         // final volume in millilitres (cm^3)
-  double seconds_poisson = 0;   // Poisson and the grid of max(Poisson, bound)
+  double seconds_surface = 0;   // Poisson or visibility, and the grid of max(surface, bound)
   double seconds_topology = 0;  // components, cavities, handle cuts
   double seconds_cleanup = 0, seconds_total = 0;
   std::vector<std::string> warnings;
