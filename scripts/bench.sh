@@ -27,7 +27,8 @@ mkdir -p "$tmp" bench/results
 #    in WS/anchors/mapper (a workspace that stops after sfm);
 #  - `colmap poisson_mesher` on the run's segment/hand_points.ply, in WS/anchors/colmap_poisson.ply
 #    (the time it takes is in poisson_seconds.txt);
-#  - the texture stage with views held out (run_holdout below), in WS/anchors/holdout.
+#  - the texture stage with views held out (run_holdout below), in WS/anchors/holdout;
+#  - the mesh stage with mesh.method=visibility (run_visibility below), in WS/anchors/visibility.
 run_anchors() {
   local ws=$1 capture=$2 anchors=$1/anchors gt=$2/gt
   mkdir -p "$anchors"
@@ -56,26 +57,51 @@ json.dump(m, open(sys.argv[2], "w"), indent=2)' "$ws/manifest.json" "$mapper/man
   fi
 }
 
-# Texture on views it did not see: the texture stage again with every 5th view held out, in a
-# hard-linked copy of the workspace (WS/anchors/holdout; stages replace their outputs by rename, so
-# the copy never writes into the run's files; manifest, config and logs are real copies), then
-# eval's texture.held_out PSNR.
-run_holdout() {
-  local ws=$1 capture=$2 copy=$1/anchors/holdout entry
-  rm -rf "$copy" && mkdir -p "$copy"
-  for entry in "$ws"/*; do
+# A hard-linked copy of workspace SRC in DST (stages replace their outputs by rename, so the copy
+# never writes into the run's files; manifest, config and logs are real copies), with the manifest
+# records of the stages named after SRC DST dropped (their outputs would be stale there).
+copy_workspace() {
+  local src=$1 dst=$2 entry
+  shift 2
+  rm -rf "$dst" && mkdir -p "$dst"
+  for entry in "$src"/*; do
     case $(basename "$entry") in
       anchors|logs|manifest.json|config.yaml|eval.json|load.txt) ;;
-      *) cp -al "$entry" "$copy/" ;;
+      *) cp -al "$entry" "$dst/" ;;
     esac
   done
-  cp -a "$ws/logs" "$ws/manifest.json" "$ws/config.yaml" "$copy/"
+  cp -a "$src/logs" "$src/config.yaml" "$dst/"
+  /usr/bin/python3 -c 'import json, sys
+m = json.load(open(sys.argv[1]))
+m["stages"] = {k: v for k, v in m["stages"].items() if k not in sys.argv[3:]}
+json.dump(m, open(sys.argv[2], "w"), indent=2)' "$src/manifest.json" "$dst/manifest.json" "$@"
+}
+
+# Texture on views it did not see: the texture stage again with every 5th view held out, in a
+# copy of the workspace (WS/anchors/holdout), then eval's texture.held_out PSNR.
+run_holdout() {
+  local ws=$1 capture=$2 copy=$1/anchors/holdout
+  copy_workspace "$ws" "$copy"
   if "$handrig" run-stage texture -w "$copy" --set texture.holdout_every=5 \
       >"$ws/anchors/holdout.log" 2>&1; then
     "$handrig" eval -w "$copy" --gt "$capture/gt" --json "$ws/anchors/holdout_eval.json" \
         >/dev/null 2>&1 || true
   else
     echo "bench: anchor texture hold-out failed, see $ws/anchors/holdout.log"
+  fi
+}
+
+# The other mesher: the mesh stage again with mesh.method=visibility in a copy of the workspace
+# (WS/anchors/visibility, without the stages after mesh), then eval.
+run_visibility() {
+  local ws=$1 capture=$2 copy=$1/anchors/visibility
+  copy_workspace "$ws" "$copy" skeleton skin texture export
+  if "$handrig" run-stage mesh -w "$copy" --set mesh.method=visibility \
+      >"$ws/anchors/visibility.log" 2>&1; then
+    "$handrig" eval -w "$copy" --gt "$capture/gt" --json "$ws/anchors/visibility_eval.json" \
+        >/dev/null 2>&1 || true
+  else
+    echo "bench: anchor mesh.method=visibility failed, see $ws/anchors/visibility.log"
   fi
 }
 
@@ -104,6 +130,7 @@ for c in "${captures[@]}"; do
     if [ "$r" = 1 ]; then
       run_anchors "$ws" "$capture"
       run_holdout "$ws" "$capture"
+      run_visibility "$ws" "$capture"
     fi
     results+=("$name:$views:$pose:$ws")
   done

@@ -45,6 +45,8 @@ MAPPER_ANCHOR = [
 ]
 MESH_ANCHOR = [
     ("acc mm", "accuracy_mm.mean_mm", "{:.2f}"),
+    ("acc median mm", "accuracy_mm.median_mm", "{:.2f}"),
+    ("F@1mm", "fscore_1mm.fscore", "{:.2f}"),
     ("Hausdorff mm", "hausdorff_mm", "{:.1f}"),
     ("compl@1mm", "completeness_1mm", "{:.2f}"),
     ("F@2mm", "fscore_2mm.fscore", "{:.2f}"),
@@ -103,7 +105,14 @@ def load_anchors(ws):
             "mapper_summary": sfm.get("summary", {}),
             "poisson_eval": load(os.path.join(anchors, "poisson_eval.json")),
             "poisson_seconds": read_seconds(os.path.join(anchors, "poisson_seconds.txt")),
-            "holdout_eval": load(os.path.join(anchors, "holdout_eval.json"))}
+            "holdout_eval": load(os.path.join(anchors, "holdout_eval.json")),
+            "visibility_eval": load(os.path.join(anchors, "visibility_eval.json")),
+            "visibility_seconds": stage_seconds(os.path.join(anchors, "visibility", "manifest.json"), "mesh")}
+
+
+def stage_seconds(manifest_path, stage):
+    record = (load(manifest_path) or {}).get("stages", {}).get(stage, {})
+    return record.get("duration_s") if record.get("status") == "done" else None
 
 
 def ratio(a, b):
@@ -150,23 +159,28 @@ def anchor_tables(rows):
                          f"{glob['summary'].get('total', '?')} images ({glob['summary'].get('fallback_reason', '')}), "
                          "so the sfm stage used `colmap mapper`; 'global s' includes both mappers.")
     lines += [""] + [f"- {n}" for n in notes]
-    lines += ["", "Meshers, from the same `segment/hand_points.ply`: handrig's mesh stage (Poisson bounded by "
-              "the masks' visual hull, free space, the finger tubes, the table and the wrist cut, on a "
-              "genus-0 grid, then marching cubes and decimation) against stock "
-              "`colmap poisson_mesher` (depth 13, trim 5: its default trim 10 leaves no face on a hand's cloud); both evaluated after the same wrist cut. "
-              "Ratio = handrig s / colmap s.", ""]
-    header = ["capture", "handrig s", "colmap s", "ratio"]
+    lines += ["", "Meshers, from the same `segment/hand_points.ply`: handrig's mesh stage with "
+              "`mesh.method=poisson` (the default, the run's own) and `mesh.method=visibility` (Delaunay "
+              "tetrahedra labelled by a minimum cut over the lines of sight, Labatut et al. 2009; the mesh "
+              "stage again in a copy of the workspace), both bounded by the masks' visual hull, free space, "
+              "the finger tubes, the table and the wrist cut on a genus-0 grid, then marching cubes and "
+              "decimation; and stock `colmap poisson_mesher` (depth 13, trim 5: its default trim 10 leaves "
+              "no face on a hand's cloud). All evaluated after the same wrist cut. Ratio = handrig Poisson s "
+              "/ colmap s.", ""]
+    header = ["capture", "poisson s", "visibility s", "colmap s", "ratio"]
     for title, _, _ in MESH_ANCHOR:
-        header += [f"{title} handrig", f"{title} colmap"]
+        header += [f"{title} poisson", f"{title} visibility", f"{title} colmap"]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:
         a, ev = r["anchors"], r["eval"] or {}
+        vis = (a["visibility_eval"] or {}).get("mesh", {})
         theirs = (a["poisson_eval"] or {}).get("mesh", {})
         cells = [r["capture"], fmt_value("{:.1f}", r["stage_seconds_run1"].get("mesh")),
-                 fmt_value("{:.1f}", a["poisson_seconds"]),
+                 fmt_value("{:.1f}", a["visibility_seconds"]), fmt_value("{:.1f}", a["poisson_seconds"]),
                  ratio(r["stage_seconds_run1"].get("mesh"), a["poisson_seconds"])]
         for _, key, fmt in MESH_ANCHOR:
-            cells += [fmt_value(fmt, lookup(ev.get("mesh", {}), key)), fmt_value(fmt, lookup(theirs, key))]
+            cells += [fmt_value(fmt, lookup(ev.get("mesh", {}), key)), fmt_value(fmt, lookup(vis, key)),
+                      fmt_value(fmt, lookup(theirs, key))]
         lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "Texture on views it did not see: the texture stage again with `texture.holdout_every=5` "
               "(every 5th view by name left out) in a copy of the workspace; PSNR and SSIM on the interior GT "
