@@ -11,6 +11,8 @@ void SegmentOptions::Describe(Fields& f) {
   f("seed_radius_mm", seed_radius_mm, "seed capsule radius around each 3D bone, mm");
   f("cluster_radius_mm", cluster_radius_mm, "neighbour distance of the connected components, mm");
   f("max_grow_mm", max_grow_mm, "components grow at most this far from the bones, mm");
+  f("wrist_grow_mm", wrist_grow_mm,
+    "components grow at most this far from the wrist -> wrist cut axis, mm");
   f("colour_max_sigma", colour_max_sigma, "skin colour outlier limit (Mahalanobis, chroma)");
   f("wrist_cut_mm", wrist_cut_mm, "forearm cut plane this far proximal to the wrist joint, mm");
   f("min_joint_confidence", min_joint_confidence, "3D joints below this confidence are ignored");
@@ -32,6 +34,7 @@ void SegmentOptions::Check() const {
   Require(seed_radius_mm > 0, "segment.seed_radius_mm", "> 0");
   Require(cluster_radius_mm > 0, "segment.cluster_radius_mm", "> 0");
   Require(max_grow_mm >= seed_radius_mm, "segment.max_grow_mm", ">= seed_radius_mm");
+  Require(wrist_grow_mm >= seed_radius_mm, "segment.wrist_grow_mm", ">= seed_radius_mm");
   Require(colour_max_sigma > 0, "segment.colour_max_sigma", "> 0");
   Require(wrist_cut_mm >= 0, "segment.wrist_cut_mm", ">= 0");
   Require(min_joint_confidence >= 0 && min_joint_confidence <= 1, "segment.min_joint_confidence",

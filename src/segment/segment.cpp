@@ -19,7 +19,8 @@ using segment_internal::KdTree;
 
 struct Bone {
   Eigen::Vector3d a, b;
-  int child = 0;  // joint index of the distal end
+  int child = 0;     // joint index of the distal end
+  double reach = 0;  // components grow this far from it
 };
 
 // Distal segments carry the nails: the colour model does not judge them.
@@ -27,18 +28,18 @@ bool IsDistalBone(int child) {
   return child == 4 || child == 8 || child == 12 || child == 16 || child == 20;
 }
 
-std::vector<Bone> UsableBones(const HandJoints3d& joints, double min_confidence) {
+std::vector<Bone> UsableBones(const HandJoints3d& joints, double min_confidence, double reach) {
   std::vector<Bone> bones;
   for (int j = 1; j < kNumHandJoints; ++j) {
     const int p = ParentJoint(j);
     if (joints.confidence[j] < min_confidence || joints.confidence[p] < min_confidence) continue;
-    bones.push_back({joints.position[p], joints.position[j], j});
+    bones.push_back({joints.position[p], joints.position[j], j, reach});
   }
   // MediaPipe's palm connections between neighbouring MCPs close the palm between the rays.
   const int palm[][2] = {{5, 9}, {9, 13}, {13, 17}, {2, 5}};
   for (const auto& e : palm)
     if (joints.confidence[e[0]] >= min_confidence && joints.confidence[e[1]] >= min_confidence)
-      bones.push_back({joints.position[e[0]], joints.position[e[1]], e[1]});
+      bones.push_back({joints.position[e[0]], joints.position[e[1]], e[1], reach});
   return bones;
 }
 
@@ -48,6 +49,13 @@ double SegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
   const double len2 = ab.squaredNorm();
   const double t = len2 > 0 ? std::clamp((p - a).dot(ab) / len2, 0.0, 1.0) : 0.0;
   return (p - (a + t * ab)).norm();
+}
+
+// Whether p is within some bone's reach.
+bool WithinReach(const std::vector<Bone>& bones, const Eigen::Vector3d& p) {
+  for (const Bone& b : bones)
+    if (SegmentDistance(p, b.a, b.b) <= b.reach) return true;
+  return false;
 }
 
 // Distance to the nearest bone and that bone's index.
@@ -186,14 +194,16 @@ SegmentResult SegmentHandPoints(const SegmentInput& input, const SegmentOptions&
   sum.input_points = n;
 
   std::vector<Bone> bones;
-  if (input.joints) bones = UsableBones(*input.joints, options.min_joint_confidence);
+  if (input.joints)
+    bones = UsableBones(*input.joints, options.min_joint_confidence, options.max_grow_mm * mm);
   sum.used_joints = bones.size() >= 3;
   if (sum.used_joints && input.joints->confidence[0] >= options.min_joint_confidence &&
       input.joints->confidence[9] >= options.min_joint_confidence) {
     // The stretch of forearm up to the wrist cut belongs to the hand mesh too.
     const HandJoints3d& j = *input.joints;
     const Eigen::Vector3d axis = (j.position[9] - j.position[0]).normalized();
-    bones.push_back({j.position[0], j.position[0] - options.wrist_cut_mm * mm * axis, 0});
+    bones.push_back({j.position[0], j.position[0] - options.wrist_cut_mm * mm * axis, 0,
+                     options.wrist_grow_mm * mm});
   }
   if (!sum.used_joints) {
     sum.warnings.push_back(
@@ -204,13 +214,13 @@ SegmentResult SegmentHandPoints(const SegmentInput& input, const SegmentOptions&
   const double seed_radius = options.seed_radius_mm * mm;
   std::vector<char> in_seed(n, 0);
   std::vector<int> nearest_bone(n, -1);
-  std::vector<float> bone_distance(n, std::numeric_limits<float>::infinity());
+  std::vector<char> within_reach(n, 0);
   if (!bones.empty()) {
     for (size_t i = 0; i < n; ++i) {
       int nb = -1;
-      bone_distance[i] = static_cast<float>(BoneDistance(bones, pts[i].cast<double>(), &nb));
+      in_seed[i] = BoneDistance(bones, pts[i].cast<double>(), &nb) <= seed_radius;
       nearest_bone[i] = nb;
-      in_seed[i] = bone_distance[i] <= seed_radius;
+      within_reach[i] = WithinReach(bones, pts[i].cast<double>());
     }
   }
 
@@ -290,7 +300,6 @@ SegmentResult SegmentHandPoints(const SegmentInput& input, const SegmentOptions&
   // 2.-3. Seeds and components.
   const KdTree tree(pts);
   const float radius = static_cast<float>(options.cluster_radius_mm * mm);
-  const float max_grow = static_cast<float>(options.max_grow_mm * mm);
   auto grow_from_seeds = [&](const std::vector<char>& ok) {
     std::vector<uint32_t> seeds;
     for (size_t i = 0; i < n; ++i)
@@ -302,8 +311,8 @@ SegmentResult SegmentHandPoints(const SegmentInput& input, const SegmentOptions&
     for (uint32_t s : seeds) {
       if (label[s] >= 0) continue;
       comps.push_back(Grow(
-          tree, pts, ok, {s}, radius, [&](uint32_t j) { return bone_distance[j] <= max_grow; },
-          &label, static_cast<int>(comps.size())));
+          tree, pts, ok, {s}, radius, [&](uint32_t j) { return within_reach[j] != 0; }, &label,
+          static_cast<int>(comps.size())));
     }
     std::vector<size_t> seed_count(comps.size(), 0);
     for (uint32_t s : seeds) ++seed_count[label[s]];

@@ -119,6 +119,40 @@ TEST(SegmentHandPoints, KeepsTheHandAndRemovesTableBackdropOutliersAndForearm) {
   EXPECT_TRUE(ToJson(r.summary).contains("hand_points"));
 }
 
+// The wrist is wider than a finger bone's reach: its sides, between the wrist joint and the cut,
+// lie farther than max_grow_mm from every bone and are kept through wrist_grow_mm.
+TEST(SegmentHandPoints, KeepsTheSidesOfTheWristUpToTheCut) {
+  const HandScene& s = Scene();
+  const auto views = Views(s);
+  const Eigen::Vector3d wrist = s.joints[0], axis = (s.joints[9] - s.joints[0]).normalized();
+  SegmentOptions o;
+  std::vector<size_t> sides;  // hand points next to the cut, off the axis by > max_grow_mm
+  for (size_t i = 0; i < s.num_hand; ++i) {
+    const Eigen::Vector3d d = s.cloud.positions[i].cast<double>() - wrist;
+    const double along = d.dot(axis);
+    if (along > -0.001 || along < -0.001 * (o.wrist_cut_mm - 1)) continue;
+    if ((d - along * axis).norm() > 0.001 * o.max_grow_mm) sides.push_back(i);
+  }
+  ASSERT_GE(sides.size(), 50u) << "the scene's wrist is narrower than the test assumes";
+  auto kept_sides = [&](const SegmentOptions& options) {
+    const SegmentResult r =
+        SegmentHandPoints({s.cloud, s.visibility, views, Joints(s), 1}, options);
+    std::vector<char> kept(s.cloud.size(), 0);
+    for (uint32_t i : r.hand_indices) kept[i] = 1;
+    size_t n = 0;
+    for (size_t i : sides) n += kept[i];
+    return static_cast<double>(n) / sides.size();
+  };
+  const double with_reach = kept_sides(o);
+  SegmentOptions finger_reach = o;
+  finger_reach.wrist_grow_mm = o.max_grow_mm;
+  const double without = kept_sides(finger_reach);
+  std::printf("%zu wrist side points: kept %.3f (wrist_grow_mm %.0f), %.3f (%.0f)\n", sides.size(),
+              with_reach, o.wrist_grow_mm, without, finger_reach.wrist_grow_mm);
+  EXPECT_GE(with_reach, 0.95);
+  EXPECT_LT(without, 0.5);
+}
+
 TEST(SegmentHandPoints, WithoutJointsFallsBackToTheLargestNonPlanarComponent) {
   const HandScene& s = Scene();
   const auto views = Views(s);
@@ -202,13 +236,12 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
   quad({Eigen::Vector3f(-1, -1, 0), {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}});
   quad({Eigen::Vector3f(-1, 0.6f, 0), {1, 0.6f, 0}, {1, 0.6f, 1}, {-1, 0.6f, 1}});
   const RayCaster caster(verts, faces);
-  // Variants: depth silhouette (the default), depth + GrabCut, splats + GrabCut (no depth, the
-  // default then), splats alone.
-  SegmentOptions always = o, never = o;
-  always.grabcut = MaskRefine::kAlways;
+  // Variants: depth silhouette alone, depth + GrabCut (the default), splats + GrabCut (no depth),
+  // splats alone. This depth is exact, so GrabCut (drawn by shadows) can only lose here; on MVS
+  // depth, which bleeds across silhouettes, it wins (see MaskRefine).
+  SegmentOptions never = o;
   never.grabcut = MaskRefine::kNever;
   const HandMasker standard(r.hand_points, r.planes, o, 1);
-  const HandMasker with_gc(r.hand_points, r.planes, always, 1);
   const HandMasker without(r.hand_points, r.planes, never, 1);
   std::vector<double> iou[4];
   for (size_t v = 0; v < views.size(); v += 4) {
@@ -240,8 +273,8 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
       Eigen::Vector2d px;
       if (ProjectWorldPoint(views[v].camera, views[v].cam_from_world, j, &px)) kps.push_back(px);
     }
-    const HandMask masks[4] = {standard.Mask(views[v], image, depth, kps),
-                               with_gc.Mask(views[v], image, depth, kps),
+    const HandMask masks[4] = {without.Mask(views[v], image, depth, kps),
+                               standard.Mask(views[v], image, depth, kps),
                                standard.Mask(views[v], image, FloatMap(), kps),
                                without.Mask(views[v], image, FloatMap(), kps)};
     EXPECT_FALSE(masks[0].stats.refined);

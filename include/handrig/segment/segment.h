@@ -28,7 +28,9 @@
 //     A plane that contains most of the joints' seed points is the hand, not a table: rejected.
 //  2. Seeds: points within seed_radius_mm of the 20 bones (capsules between joints).
 //  3. Euclidean connected components (radius cluster_radius_mm, nanoflann kd-tree) grown from
-//     the seeds, but not farther than max_grow_mm from the bones.
+//     the seeds, but not farther than max_grow_mm from the bones, or wrist_grow_mm from the
+//     stretch of forearm between the wrist joint and the wrist cut (the wrist is wider than a
+//     finger's reach: its sides would go).
 //  4. Colour: a Gaussian on the chroma (YCrCb Cr, Cb) of the seed points; points farther than
 //     colour_max_sigma (Mahalanobis) go, except on the distal finger segments (nails are paler).
 //  5. Wrist cut: points more than wrist_cut_mm proximal to the wrist joint along the hand axis
@@ -65,9 +67,12 @@ struct SegmentView {
   Rigid3d cam_from_world;
 };
 
-// When HandMasker runs GrabCut. Measured on samples/hand24 with exact depth: the depth
-// silhouette alone has IoU 0.99 and GrabCut (drawn by shadows) lowers it to 0.96; without depth
-// the point splats are coarse and GrabCut helps.
+// When HandMasker runs GrabCut. With exact depth (tests: samples/hand24's GT rendered) the depth
+// silhouette alone has IoU 0.99 and GrabCut (drawn by shadows) lowers it to 0.96. MVS depth
+// bleeds the hand's depth a pixel or two onto the table at the silhouette, and there GrabCut
+// wins: median IoU on the bench's captures (wrist_grow_mm 45) without -> with GrabCut: spread25
+// 0.921 -> 0.950, spread50 0.948 -> 0.963, spread100 0.945 -> 0.962, curl50 0.926 -> 0.947.
+// Without depth the point splats are coarse and GrabCut helps too.
 enum class MaskRefine { kNever, kWithoutDepth, kAlways };
 template <>
 struct EnumNames<MaskRefine> {
@@ -78,13 +83,16 @@ struct EnumNames<MaskRefine> {
 };
 
 struct SegmentOptions {
-  int max_planes = 3;                 // dominant planes removed at most (table, backdrop, wall)
-  double plane_distance_mm = 2.0;     // RANSAC inlier distance; points this close to a plane go
-  double plane_min_fraction = 0.1;    // a plane needs this share of the remaining points
-  int ransac_iterations = 300;        // RANSAC hypotheses per plane
-  double seed_radius_mm = 12;         // seed capsule radius around each bone
-  double cluster_radius_mm = 2.5;     // neighbour distance of the connected components
-  double max_grow_mm = 30;            // components do not grow farther than this from the bones
+  int max_planes = 3;               // dominant planes removed at most (table, backdrop, wall)
+  double plane_distance_mm = 2.0;   // RANSAC inlier distance; points this close to a plane go
+  double plane_min_fraction = 0.1;  // a plane needs this share of the remaining points
+  int ransac_iterations = 300;      // RANSAC hypotheses per plane
+  double seed_radius_mm = 12;       // seed capsule radius around each bone
+  double cluster_radius_mm = 2.5;   // neighbour distance of the connected components
+  double max_grow_mm = 30;          // components do not grow farther than this from the bones
+  // ... nor farther than this from the wrist -> cut axis (adult wrists are up to ~70 mm wide and
+  // ~45 mm thick, and the detected wrist joint is not always on their axis).
+  double wrist_grow_mm = 45;
   double colour_max_sigma = 4;        // colour outlier limit, Mahalanobis distance on chroma
   double wrist_cut_mm = 30;           // cut plane this far proximal to the wrist joint
   double min_joint_confidence = 0.3;  // joints below this confidence are ignored
@@ -92,8 +100,8 @@ struct SegmentOptions {
   // Masks (HandMasker).
   double mask_point_distance_mm = 3;  // a depth pixel is hand when it is this close to a hand point
   int mask_close_px = 2;              // morphological closing radius, px (larger bridges fingers)
-  MaskRefine grabcut = MaskRefine::kWithoutDepth;  // when GrabCut refines the border
-  int grabcut_iterations = 3;                      // GrabCut iterations
+  MaskRefine grabcut = MaskRefine::kAlways;  // when GrabCut refines the border
+  int grabcut_iterations = 3;                // GrabCut iterations
   int grabcut_band_px = 3;  // GrabCut decides only within this band around the border
 
   void Describe(Fields& f);
