@@ -108,6 +108,14 @@ TEST(Visibility, OutliersThatOtherViewsSawThroughAreOutside) {
   EXPECT_LE(l.wrong, l.checked / 1000) << l.wrong << " of " << l.checked;
 }
 
+// The lines are traced on several threads; the counts are integers, so the solid is the same.
+TEST(Visibility, TwoRunsGiveTheSameValues) {
+  const SightLines lines = SphereSeenAllRound(2000);
+  const auto a = EvaluateVisibility(lines, kOrigin, kVoxel, kN, {1, 0.0005}, nullptr);
+  const auto b = EvaluateVisibility(lines, kOrigin, kVoxel, kN, {1, 0.0005}, nullptr);
+  EXPECT_TRUE(a == b);
+}
+
 TEST(Visibility, FlatOrTooFewSamplesFailClearly) {
   SightLines few;
   few.points = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
