@@ -87,7 +87,7 @@ foreach(m core io geometry ingest colmap sfm synth eval mvs keypoints segment me
     target_link_libraries(handrig_pipeline PUBLIC handrig_${m})
   endif()
 endforeach()
-target_link_libraries(handrig_pipeline PUBLIC CLI11::CLI11)
+target_link_libraries(handrig_pipeline PUBLIC CLI11::CLI11 glog::glog)
 target_compile_definitions(handrig_pipeline PRIVATE
   HANDRIG_DEFAULT_MODELS_DIR="${PROJECT_SOURCE_DIR}/models" HANDRIG_VERSION="${PROJECT_VERSION}")
 target_compile_options(handrig_pipeline PRIVATE ${HANDRIG_WARNINGS})

@@ -5,6 +5,7 @@
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
 #include "pipeline/driver.h"
+#include "pipeline/glog_route.h"
 #include "pipeline/stages.h"
 #include "pipeline/tools.h"
 
@@ -48,7 +49,8 @@ int main(int argc, char** argv) {
 
   std::string stage_name;
   auto* stage = app.add_subcommand("run-stage", "run one stage from the cached outputs before it");
-  stage->add_option("stage", stage_name, "stage name: " + handrig::PipelineStages().Names())->required();
+  stage->add_option("stage", stage_name, "stage name: " + handrig::PipelineStages().Names())
+      ->required();
   AddRunFlags(stage, &run);
 
   std::filesystem::path status_ws;
@@ -56,10 +58,12 @@ int main(int argc, char** argv) {
   status->add_option("-w,--workspace", status_ws, "workspace folder")->required();
 
   handrig::SynthCommand synth;
-  auto* synth_cmd = app.add_subcommand("synth", "render a synthetic hand capture with ground truth");
+  auto* synth_cmd =
+      app.add_subcommand("synth", "render a synthetic hand capture with ground truth");
   synth_cmd->add_option("out", synth.out_dir, "output folder (images/ and gt/)")->required();
   synth_cmd->add_option("--views", synth.views, "number of photos (default 40)");
-  synth_cmd->add_option("--size", synth.size, "WIDTHxHEIGHT in display orientation (default 1600x1200)");
+  synth_cmd->add_option("--size", synth.size,
+                        "WIDTHxHEIGHT in display orientation (default 1600x1200)");
   synth_cmd->add_option("--pose", synth.pose, "hand pose: flat|spread|curl|fist|point");
   synth_cmd->add_option("--seed", synth.seed, "random seed (default 1)");
   synth_cmd->add_option("--hand", synth.hand, "left|right");
@@ -68,7 +72,8 @@ int main(int argc, char** argv) {
   std::filesystem::path eval_ws, eval_gt, eval_json, eval_mesh;
   auto* eval_cmd = app.add_subcommand("eval", "accuracy of a workspace against ground truth");
   eval_cmd->add_option("-w,--workspace", eval_ws, "workspace folder")->required();
-  eval_cmd->add_option("--gt", eval_gt, "ground-truth folder (the gt/ of a synth capture)")->required();
+  eval_cmd->add_option("--gt", eval_gt, "ground-truth folder (the gt/ of a synth capture)")
+      ->required();
   eval_cmd->add_option("--json", eval_json, "also write the report as JSON here");
   eval_cmd->add_option("--mesh", eval_mesh,
                        "evaluate this PLY (workspace frame) instead of WS/mesh/hand.ply");
@@ -80,6 +85,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : 2;
   }
   handrig::InitLogging(verbose);
+  handrig::RouteGlogToSpdlog(argv[0]);
   try {
     const handrig::StageTable& stages = handrig::PipelineStages();
     if (*pipeline) return handrig::RunPipeline(stages, run);
