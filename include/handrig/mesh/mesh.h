@@ -103,14 +103,19 @@
 // camera saw (the wrist cap's) are seen along their normals. Where no line of sight passed (the
 // palm on the table, a raised wrist's underside) the cut closes the hand with its cheapest lid,
 // a few mm above the unseen skin, where Poisson bulges down to the table and is clipped there.
-// Measured (tests: synthetic hand points; bench workspaces: mesh stage, eval against GT; Poisson
-// -> visibility): exact points all round, mean 0.118 -> 0.303 mm, p95 0.306 -> 0.742 mm; exact
-// points seen from above, mean 1.11 -> 2.13 mm, p95 5.6 -> 8.7 mm; spread50 mean 1.443 ->
-// 1.650 mm, median 0.729 -> 0.661 mm, completeness mean 1.136 -> 1.719 mm, F@1 0.623 -> 0.614,
-// fingers apart 0.93 -> 0.86; curl50 mean 3.04 -> 3.02 mm, F@1 0.525 -> 0.521. Poisson stays
-// the default. A deeper inside tetrahedron (5 or 15 mm behind the sample instead of half a
-// spacing) made spread50 worse (mean 1.89, 2.07 mm); visibility_quality_weight 0.2 / 5: mean
-// 1.660 / 1.614 mm, median 0.687 / 0.555 mm, fingers apart 0.84 / 0.82.
+// Measured (tests: synthetic hand points, Poisson -> visibility): exact points all round, mean
+// 0.118 -> 0.303 mm, p95 0.306 -> 0.742 mm; exact points seen from above, mean 1.11 -> 2.13 mm,
+// p95 5.6 -> 8.7 mm. Bench (bench/results/2026-12-22-s10.md, mean / median accuracy, F@1):
+// spread25 1.44 / 0.75 / 0.60 -> 2.54 / 0.88 / 0.52; spread50 1.25 / 0.70 / 0.63 -> 1.58 / 0.64 /
+// 0.62; spread100 1.11 / 0.63 / 0.70 -> 0.94 / 0.57 / 0.69; curl50 2.85 / 1.07 / 0.54 -> 2.58 /
+// 0.98 / 0.54; with visibility completeness@1 is lower on all four, Hausdorff higher on all but
+// curl50 (a tie).
+// Poisson stays the default: it wins or ties on F@1, completeness and Hausdorff everywhere, and on
+// the mean with 25-50 views (bench/results/renders/spread50-slice-y60-*: the lid against the bulge).
+// A deeper inside tetrahedron (5 or 15 mm behind the sample, not half a spacing) made spread50
+// worse (mean 1.89, 2.07 against 1.65 mm, before the segment stage's wrist fix);
+// visibility_quality_weight 0.2 / 5: mean 1.660 / 1.614 mm, median 0.687 / 0.555, fingers apart
+// 0.84 / 0.82 (against 0.86 at 1).
 //
 // Errors: InputError for bad options; Error when there are too few points, no normals, or
 // Poisson fails, or (visibility) the samples do not span a volume.
