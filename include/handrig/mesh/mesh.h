@@ -111,9 +111,9 @@
 // 0.98 / 0.54; with visibility completeness@1 is lower on all four, Hausdorff higher on all but
 // curl50 (a tie).
 // Poisson stays the default: it wins or ties on F@1, completeness and Hausdorff everywhere, and on
-// the mean with 25-50 views (bench/results/renders/spread50-slice-y60-*: the lid against the bulge).
-// A deeper inside tetrahedron (5 or 15 mm behind the sample, not half a spacing) made spread50
-// worse (mean 1.89, 2.07 against 1.65 mm, before the segment stage's wrist fix);
+// the mean with 25-50 views (bench/results/renders/spread50-slice-y60-*: the lid against the
+// bulge). A deeper inside tetrahedron (5 or 15 mm behind the sample, not half a spacing) made
+// spread50 worse (mean 1.89, 2.07 against 1.65 mm, before the segment stage's wrist fix);
 // visibility_quality_weight 0.2 / 5: mean 1.660 / 1.614 mm, median 0.687 / 0.555, fingers apart
 // 0.84 / 0.82 (against 0.86 at 1).
 //
