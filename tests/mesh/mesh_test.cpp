@@ -125,6 +125,9 @@ struct HandCase {
   std::vector<std::vector<uint32_t>> visibility;
   std::vector<Eigen::Vector3d> centres;
   TriangleMesh gt_cut;
+
+  // The mesh stage's input: the points, their cameras, the wrist cut and the table.
+  MeshInput Input() const { return {points, visibility, centres, cut, 1, {table}}; }
 };
 
 HandCase MakeCase(const test::SceneOptions& o) {
@@ -189,8 +192,7 @@ void CheckHandMesh(const HandCase& c, const TriangleMesh& mesh, const MeshSummar
 TEST(ReconstructHandMesh, PoissonFromVisibleHandPointsMatchesTheGroundTruth) {
   const HandCase c = MakeCase({});
   MeshSummary s;
-  const TriangleMesh mesh = ReconstructHandMesh(
-      {c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, TestOptions(), &s);
+  const TriangleMesh mesh = ReconstructHandMesh(c.Input(), TestOptions(), &s);
   EXPECT_GT(s.flipped_normals, c.points.size() / 20);  // ~10 % were flipped by the scene
   EXPECT_GT(s.cap_points, 100u);
   // The palm faces the table and is seen by no camera: there the surface is Poisson's guess
@@ -219,8 +221,7 @@ TEST(ReconstructHandMesh, PoissonFromAllRoundPointsMeetsTheIssueTargets) {
   o.flipped_normals = 0;  // unseen points have no cameras to re-orient them
   const HandCase c = MakeCase(o);
   MeshSummary s;
-  const TriangleMesh mesh = ReconstructHandMesh(
-      {c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, TestOptions(), &s);
+  const TriangleMesh mesh = ReconstructHandMesh(c.Input(), TestOptions(), &s);
   CheckHandMesh(c, mesh, s, 0.4, 1.2, 0.90);
 }
 
@@ -232,8 +233,7 @@ TEST(ReconstructHandMesh, VisibilityFromVisibleHandPointsMatchesTheGroundTruth) 
   MeshOptions options = TestOptions();
   options.method = MeshMethod::kVisibility;
   MeshSummary s;
-  const TriangleMesh mesh =
-      ReconstructHandMesh({c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, options, &s);
+  const TriangleMesh mesh = ReconstructHandMesh(c.Input(), options, &s);
   EXPECT_EQ(s.method, "visibility");
   EXPECT_GT(s.visibility_lines, c.points.size());
   EXPECT_GT(s.visibility_inside_cells, 1000u);
@@ -251,8 +251,7 @@ TEST(ReconstructHandMesh, VisibilityFromAllRoundPointsMeetsTheIssueTargets) {
   MeshOptions options = TestOptions();
   options.method = MeshMethod::kVisibility;
   MeshSummary s;
-  const TriangleMesh mesh =
-      ReconstructHandMesh({c.points, c.visibility, c.centres, c.cut, 1, {c.table}}, options, &s);
+  const TriangleMesh mesh = ReconstructHandMesh(c.Input(), options, &s);
   CheckHandMesh(c, mesh, s, 0.4, 1.2, 0.90);
 }
 
@@ -322,7 +321,7 @@ std::vector<MeshView> GtMaskViews(const test::HandScene& scene) {
 // read it (cgal_ops.cpp).
 TEST(ReconstructHandMesh, TwoRunsGiveTheSameSurface) {
   const HandCase c = MakeCase({});
-  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  MeshInput input = c.Input();
   input.views = GtMaskViews(c.scene);
   MeshSummary sa, sb;
   const TriangleMesh a = ReconstructHandMesh(input, TestOptions(), &sa);
@@ -349,7 +348,7 @@ TEST(ReconstructHandMesh, TwoRunsGiveTheSameSurface) {
 
 TEST(ReconstructHandMesh, MaskCarvingBoundsTheUnseenPalm) {
   const HandCase c = MakeCase({});
-  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  MeshInput input = c.Input();
   MeshSummary plain, carved;
   const TriangleMesh without = ReconstructHandMesh(input, TestOptions(), &plain);
   input.views = GtMaskViews(c.scene);
@@ -393,7 +392,7 @@ TEST(ReconstructHandMesh, MasksEndingAtTheWristCutKeepTheWristsUnderside) {
   // Seen from behind the cut, the forearm (cleared from the masks) stands in front of the
   // wrist's underside, which no camera sees: those views must not carve it.
   const HandCase c = MakeCase({});
-  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  MeshInput input = c.Input();
   input.views = GtMaskViews(c.scene);
   MeshSummary whole_s, cut_s;
   const TriangleMesh whole = ReconstructHandMesh(input, TestOptions(), &whole_s);
@@ -415,7 +414,7 @@ TEST(ReconstructHandMesh, MasksEndingAtTheWristCutKeepTheWristsUnderside) {
 
 TEST(ReconstructHandMesh, OneBadMaskDoesNotCutAFingerOff) {
   const HandCase c = MakeCase({});
-  MeshInput input{c.points, c.visibility, c.centres, c.cut, 1, {c.table}};
+  MeshInput input = c.Input();
   input.views = GtMaskViews(c.scene);
   // Erase the index finger (joints 5-8) from the first carve_min_views - 1 views that see its
   // tip: that many bad masks are tolerated.
