@@ -546,7 +546,11 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   }
   summary.flipped_normals = OrientNormalsTowardCameras(in, &normals);
   const double spacing = options.sample_spacing_mm * mm;
-  Samples samples = VoxelAverage(pts, normals, in.visibility, spacing);
+  // Only the visibility mesher uses the samples' cameras.
+  static const std::vector<std::vector<uint32_t>> kNoCameras;
+  Samples samples =
+      VoxelAverage(pts, normals,
+                   options.method == MeshMethod::kVisibility ? in.visibility : kNoCameras, spacing);
   HandBound bound;
   std::optional<mesh_internal::WristSection> section;
   if (in.wrist_cut) {
@@ -637,9 +641,8 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   spdlog::info(
       "mesh: {} on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
       "{} inside the surface carved by masks, {} by the free space of {} depth maps, {} by {} "
-      "finger "
-      "tubes ({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} voxels, "
-      "{:.1f} s) -> {} faces",
+      "finger tubes ({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} "
+      "voxels, {:.1f} s) -> {} faces",
       summary.method, summary.surface_samples, summary.cap_points, summary.carved_samples,
       summary.carve_views, summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
       summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,

@@ -198,15 +198,15 @@ std::vector<char> CutCells(const Delaunay& dt, const LineCounts& counts, double 
     if (TouchesCube(c)) from_source[a] = std::numeric_limits<double>::max() / 4;
     for (int i = 0; i < 4; ++i) {
       const Cell d = c->neighbor(i);
-      const double cos_c = CircumsphereCos(c, i);
       if (dt.is_infinite(d)) {
-        from_source[a] += quality_weight * (1 - cos_c);
+        from_source[a] += quality_weight * (1 - CircumsphereCos(c, i));
         continue;
       }
       const size_t b = d->info();
       if (b < a) continue;  // each facet once
       const int j = d->index(c);
-      const double smooth = quality_weight * (1 - std::min(cos_c, CircumsphereCos(d, j)));
+      const double smooth =
+          quality_weight * (1 - std::min(CircumsphereCos(c, i), CircumsphereCos(d, j)));
       AddEdgePair(&g, a, b, counts.crossing[4 * a + i] + smooth,
                   counts.crossing[4 * b + j] + smooth);
     }

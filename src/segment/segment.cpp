@@ -51,24 +51,24 @@ double SegmentDistance(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
   return (p - (a + t * ab)).norm();
 }
 
-// Whether p is within some bone's reach.
-bool WithinReach(const std::vector<Bone>& bones, const Eigen::Vector3d& p) {
-  for (const Bone& b : bones)
-    if (SegmentDistance(p, b.a, b.b) <= b.reach) return true;
-  return false;
-}
-
-// Distance to the nearest bone and that bone's index.
-double BoneDistance(const std::vector<Bone>& bones, const Eigen::Vector3d& p, int* nearest) {
-  double best = std::numeric_limits<double>::infinity();
+// Where p lies relative to the bones: the nearest one (its index and distance) and whether p is
+// within some bone's reach.
+struct BoneProximity {
+  double distance = std::numeric_limits<double>::infinity();
+  int nearest = -1;
+  bool within_reach = false;
+};
+BoneProximity ToBones(const std::vector<Bone>& bones, const Eigen::Vector3d& p) {
+  BoneProximity out;
   for (size_t i = 0; i < bones.size(); ++i) {
     const double d = SegmentDistance(p, bones[i].a, bones[i].b);
-    if (d < best) {
-      best = d;
-      if (nearest) *nearest = static_cast<int>(i);
+    out.within_reach = out.within_reach || d <= bones[i].reach;
+    if (d < out.distance) {
+      out.distance = d;
+      out.nearest = static_cast<int>(i);
     }
   }
-  return best;
+  return out;
 }
 
 Plane3 FitPlane(const std::vector<Eigen::Vector3f>& pts, const std::vector<uint32_t>& idx) {
@@ -217,10 +217,10 @@ SegmentResult SegmentHandPoints(const SegmentInput& input, const SegmentOptions&
   std::vector<char> within_reach(n, 0);
   if (!bones.empty()) {
     for (size_t i = 0; i < n; ++i) {
-      int nb = -1;
-      in_seed[i] = BoneDistance(bones, pts[i].cast<double>(), &nb) <= seed_radius;
-      nearest_bone[i] = nb;
-      within_reach[i] = WithinReach(bones, pts[i].cast<double>());
+      const BoneProximity near = ToBones(bones, pts[i].cast<double>());
+      in_seed[i] = near.distance <= seed_radius;
+      nearest_bone[i] = near.nearest;
+      within_reach[i] = near.within_reach;
     }
   }
 
