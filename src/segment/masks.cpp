@@ -190,6 +190,10 @@ HandMask HandMasker::Mask(const SegmentView& view, const cv::Mat& image, const F
     const bool has_fg = cv::countNonZero(inner(roi)) > 0;
     if (has_fg) {
       cv::Mat bgd, fgd;
+      // GrabCut seeds its colour models by k-means with OpenCV's per-thread RNG, whose state
+      // depends on which views the thread did before: a fixed seed per mask makes the masks the
+      // same in every run.
+      cv::theRNG() = cv::RNG(0x9E3779B9u);
       cv::grabCut(image(roi), gc, cv::Rect(), bgd, fgd, o.grabcut_iterations,
                   cv::GC_INIT_WITH_MASK);
       for (int r = 0; r < roi.height; ++r)

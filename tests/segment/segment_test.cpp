@@ -304,6 +304,29 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
   EXPECT_GE(median(iou[3]), 0.85);
 }
 
+// GrabCut's k-means draws from OpenCV's per-thread RNG: a view's mask must not depend on which
+// views the same thread refined before it (the stage masks the views in parallel).
+TEST(HandMasker, AViewsMaskDoesNotDependOnTheViewsBefore) {
+  const HandScene& s = Scene();
+  const auto views = Views(s);
+  const SegmentResult r =
+      SegmentHandPoints({s.cloud, s.visibility, views, Joints(s), 1}, SegmentOptions());
+  const HandMasker masker(r.hand_points, r.planes, SegmentOptions(), 1);
+  auto mask = [&](size_t v) {
+    const auto path =
+        std::filesystem::path(HANDRIG_SOURCE_DIR) / "samples/hand24/images" / views[v].name;
+    const cv::Mat image = ApplyExifOrientation(ReadImage(path), ReadExif(path).orientation);
+    const HandMask m = masker.Mask(views[v], image, FloatMap(), {});
+    EXPECT_TRUE(m.stats.refined);
+    return m.mask;
+  };
+  const cv::Mat first = mask(0);
+  mask(4);
+  mask(8);
+  const cv::Mat again = mask(0);
+  EXPECT_EQ(cv::countNonZero(first != again), 0);
+}
+
 }  // namespace
 }  // namespace handrig
 
