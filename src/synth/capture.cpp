@@ -85,6 +85,7 @@ void SynthOptions::Describe(Fields& f) {
   f("hand_in_scene", hand_in_scene, "false: no hand at all (photos of something else)");
   f("antialias", antialias, "samples per pixel and axis");
   f("shadows", shadows, "soft key-light shadows");
+  f("sensor_noise", sensor_noise, "standard deviation of the pixel noise, 8-bit levels");
   f("focal_35mm", focal_35mm, "35 mm equivalent focal length, mm");
   f("focal_length_mm", focal_length_mm, "true focal length written to EXIF, mm");
   f("min_distance", min_distance, "minimum camera distance to the hand centre, m");
@@ -105,6 +106,7 @@ void SynthOptions::Check() const {
   Require(no_hand_fraction >= 0 && no_hand_fraction <= 0.5, "no_hand_fraction",
           "must be in [0, 0.5]");
   Require(antialias >= 1 && antialias <= 8, "antialias", "must be in [1, 8]");
+  Require(sensor_noise >= 0 && sensor_noise <= 20, "sensor_noise", "must be in [0, 20]");
   Require(focal_35mm >= 10 && focal_35mm <= 200, "focal_35mm", "must be in [10, 200]");
   Require(focal_length_mm > 0, "focal_length_mm", "must be positive");
   Require(min_distance >= 0.1 && max_distance >= min_distance && max_distance <= 5,
@@ -327,6 +329,7 @@ SynthSummary GenerateCapture(const SynthOptions& options, const std::filesystem:
   RenderOptions render;
   render.antialias = options.antialias;
   render.shadows = options.shadows;
+  render.sensor_noise = options.sensor_noise;
   const auto render_start = Clock::now();
   Progress progress("synth: rendering", options.views);
   summary.min_hand_coverage = 1;

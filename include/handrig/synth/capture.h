@@ -39,6 +39,7 @@ struct SynthOptions {
   bool hand_in_scene = true;
   int antialias = 2;                               // samples per pixel and axis
   bool shadows = true;                             // soft shadows of the key light
+  double sensor_noise = 1.2;                       // noise standard deviation, 8-bit levels
   double focal_35mm = 26;                          // 35 mm equivalent focal length (EXIF), mm
   double focal_length_mm = 4.3;                    // true focal length written to EXIF, mm
   double min_distance = 0.35, max_distance = 0.5;  // camera to hand centre, m
