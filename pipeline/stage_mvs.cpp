@@ -13,8 +13,12 @@ namespace handrig {
 
 namespace {
 
-// Per view, the box around the 2D keypoints of its most confident hand (keypoints/2d.json);
-// views without a hand keep no box (RunMvs falls back to the sparse points).
+// The forearm stub kept in the hand's box, as a share of the wrist -> middle MCP distance: the mesh
+// keeps the wrist up to segment.wrist_grow_mm (45 mm) beyond the wrist joint, about half a palm.
+constexpr double kForearmShareOfPalm = 0.5;
+
+// Per view, the box of its most confident hand (keypoints/2d.json, HandAndWristBox); views
+// without a hand keep no box (RunMvs falls back to the sparse points).
 int SetHandBoxes(const std::vector<ImageHands>& detections, DenseScene* scene) {
   std::map<std::string, const ImageHands*> by_name;
   for (const ImageHands& image : detections) by_name[image.name] = &image;
@@ -22,10 +26,7 @@ int SetHandBoxes(const std::vector<ImageHands>& detections, DenseScene* scene) {
   for (DenseView& view : scene->views) {
     const auto it = by_name.find(view.name);
     if (it == by_name.end() || it->second->hands.empty()) continue;
-    std::vector<cv::Point2f> points;
-    for (const Eigen::Vector2d& p : it->second->hands.front().points)
-      points.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
-    view.roi = cv::boundingRect(points);
+    view.roi = HandAndWristBox(it->second->hands.front(), kForearmShareOfPalm);
     ++boxes;
   }
   return boxes;

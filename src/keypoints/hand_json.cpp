@@ -108,6 +108,16 @@ std::vector<ImageHands> ImageHandsFromJson(const json& j) {
   }
 }
 
+cv::Rect HandAndWristBox(const HandDetection& hand, double forearm_share) {
+  const Eigen::Vector2d wrist = hand.points[kWristJoint];
+  const Eigen::Vector2d forearm = wrist + forearm_share * (wrist - hand.points[DigitJoint(2, 0)]);
+  std::vector<cv::Point2f> points;
+  for (const Eigen::Vector2d& p : hand.points)
+    points.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()));
+  points.emplace_back(static_cast<float>(forearm.x()), static_cast<float>(forearm.y()));
+  return cv::boundingRect(points);
+}
+
 cv::Mat DrawOverlay(const cv::Mat& bgr_image, const std::vector<HandDetection>& hands) {
   cv::Mat out = bgr_image.clone();
   const double scale = std::max(1.0, std::max(out.cols, out.rows) / 1000.0);

@@ -170,6 +170,12 @@ HandRoi RoiFromLandmarks(const std::array<Eigen::Vector2d, kNumHandJoints>& poin
 // Image point (px) of a crop point normalised to [0, 1] x [0, 1].
 Eigen::Vector2d RoiToImage(const HandRoi& roi, const Eigen::Vector2d& normalised);
 
+// The box (image pixels) around a hand's 21 landmarks and the stub of forearm beyond its wrist:
+// the wrist landmark moved on, away from the middle finger's MCP, by forearm_share of the
+// distance between the two. For the regions that must hold the whole hand up to a wrist cut
+// (mvs.roi = hand).
+cv::Rect HandAndWristBox(const HandDetection& hand, double forearm_share);
+
 // ---- keypoints/2d.json and overlays ----------------------------------------------------------
 
 struct ImageHands {

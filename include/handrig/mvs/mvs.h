@@ -73,8 +73,14 @@ struct MvsOptions {
   int num_best_views = 3;         // multi-view cost = mean of the best K source costs
   double min_triangulation_angle_deg = 2;   // sources whose median angle is smaller are dropped
   double max_triangulation_angle_deg = 60;  // ... and larger
-  double ncc_sigma_colour = 0.1;    // bilateral weight: grey difference scale (grey in [0, 1]);
-                                    // between COLMAP (0.2) and ACMH (3/255, linear)
+  // Bilateral weight: grey difference scale (grey in [0, 1]). Beside a finger the window holds
+  // the table too, and NCC is variance-normalised, so a textured table outweighs faint skin
+  // unless its samples' weights vanish: 0.03 (8 levels of 255) keeps the noise of a phone photo
+  // (pixel differences of ~5 levels) and drops a skin/print edge (50 levels: e^-21). Measured
+  // (synthetic spread, 25 views): 0.1 -> 0.03 lifts hand pixels within 1 mm from 80 % to 84 %
+  // (81 -> 85 % at 3.5 levels of noise); 0.015 gains a point more but costs completeness under
+  // noise (0.83 -> 0.79).
+  double ncc_sigma_colour = 0.03;
   double depth_range_margin = 0.2;  // depth range = sparse depth percentiles 1..99 widened by this
   bool geom_consistency = true;     // second pass with forward-backward reprojection error
   double geom_consistency_weight = 0.3;      // cost per pixel of reprojection error (COLMAP's 0.3)
@@ -103,7 +109,8 @@ struct MvsOptions {
   // boxes of two other views), else the box around the sparse points above the table plane
   // (ComputeHandRoi), which on skin (few SIFT points) often misses the hand or is the whole image.
   // The cost per view is proportional to the ROI's area. full: the whole image. The mvs stage
-  // fills DenseView::roi from keypoints/2d.json, so hand is the default.
+  // fills DenseView::roi from keypoints/2d.json (the landmarks and the forearm stub beyond the
+  // wrist, keypoints/hand_detector.h HandAndWristBox), so hand is the default.
   MvsRoi roi = MvsRoi::kHand;
   double roi_margin = 0.15;  // hand ROI: box widened by this fraction of its size per side
   // Memory bound: image pyramids (and, with a map loader, photometric maps) of at most this many
