@@ -132,8 +132,8 @@ TEST(HandAndWristBox, ReachesBeyondTheWristAwayFromTheFingers) {
   hand.points[kWristJoint] = {120, 200};
   hand.points[DigitJoint(2, 0)] = {120, 150};  // middle MCP 50 px above the wrist
   const cv::Rect box = HandAndWristBox(hand, 0.5);
-  EXPECT_EQ(box.y, 30);                  // the highest fingertip row
-  EXPECT_EQ(box.y + box.height, 226);    // wrist 200 + 0.5 x 50, inclusive pixel rows
+  EXPECT_EQ(box.y, 30);                // the highest fingertip row
+  EXPECT_EQ(box.y + box.height, 226);  // wrist 200 + 0.5 x 50, inclusive pixel rows
   EXPECT_EQ(box.x, 100);
   hand.points[kWristJoint] = {80, 150};  // fingers toward +x: the stub reaches left, to x = 60
   EXPECT_EQ(HandAndWristBox(hand, 0.5).x, 60);

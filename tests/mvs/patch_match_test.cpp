@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 
 #include "handrig/mvs/mvs.h"
@@ -126,6 +127,46 @@ TEST(PatchMatch, RecoversASphereCoarseToFine) {
         background_depths += out.geometric[ref].depth.at(r, c) > 0;
       }
   EXPECT_LT(background_depths, 0.02 * background);
+}
+
+// A faint cylinder (a finger) lying on a bright, strongly textured plane (a printed table):
+// windows on the finger's rim hold both, and NCC, normalised by variance, follows the textured
+// part unless the bilateral weights drop it. Returns the share of the rim pixels (within 5 px of
+// the table, middle view) whose geometric depth is off by more than 1 %.
+double RimPixelsWithAWrongDepth(double sigma_colour) {
+  test::Surface finger, table;
+  finger.cylinder = true;
+  finger.radius = 0.1;
+  finger.centre = Eigen::Vector3d(0, 0, 1.1);
+  finger.grey_low = 0.30, finger.grey_high = 0.38;
+  table.centre = Eigen::Vector3d(0, 0, 1.2);
+  table.grey_low = 0.6, table.grey_high = 1.0;
+  const auto s = test::MakeScene(test::Layers{{finger, table}}, 3, 10);
+  MvsOptions o = TestOptions();
+  o.ncc_sigma_colour = sigma_colour;
+  Collected out;
+  RunMvs(s.scene, o, Collect(&out));
+  const FloatMap& gt = s.gt_depth[1];
+  const FloatMap& depth = out.geometric[s.scene.views[1].name].depth;
+  auto on_finger = [&](int r, int c) { return gt.at(r, c) > 0 && gt.at(r, c) < 1.19; };
+  int rim = 0, wrong = 0;
+  for (int r = 8; r < gt.height - 8; ++r)
+    for (int c = 8; c < gt.width - 8; ++c) {
+      if (!on_finger(r, c) || (on_finger(r, c - 5) && on_finger(r, c + 5))) continue;
+      ++rim;
+      wrong += depth.at(r, c) > 0 && std::abs(depth.at(r, c) - gt.at(r, c)) > 0.01 * gt.at(r, c);
+    }
+  return rim > 0 ? static_cast<double>(wrong) / rim : 1;
+}
+
+TEST(PatchMatch, TheRimOfAFaintFingerOnATexturedTableIsNotPulledOntoTheTable) {
+  const double sigma_default = MvsOptions{}.ncc_sigma_colour;
+  const double with_default = RimPixelsWithAWrongDepth(sigma_default);
+  const double with_wide = RimPixelsWithAWrongDepth(0.1);  // the default before session 11
+  std::printf("rim pixels with a wrong depth: sigma %.2f %.3f, sigma 0.10 %.3f\n", sigma_default,
+              with_default, with_wide);
+  EXPECT_LT(with_default, 0.05);
+  EXPECT_LT(with_default, 0.5 * with_wide);
 }
 
 TEST(PatchMatch, ViewWithoutSparsePointsGetsEmptyMapsAndAWarning) {

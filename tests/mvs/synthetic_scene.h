@@ -1,10 +1,13 @@
 #pragma once
-// Test scenes rendered in a few lines: a textured surface (plane or sphere) seen by PINHOLE
-// cameras, with a sparse model of points sampled on the surface and the ground-truth depth maps.
+// Test scenes rendered in a few lines: textured surfaces (plane, sphere, cylinder; a ray sees
+// the nearest one it hits) seen by PINHOLE cameras, with a sparse model of points sampled
+// on them and the ground-truth depth maps.
+
 #include <cmath>
 #include <cstdint>
 #include <optional>
 #include <random>
+#include <vector>
 
 #include "handrig/geometry/camera.h"
 #include "handrig/mvs/mvs.h"
@@ -39,10 +42,23 @@ inline float Texture(const Eigen::Vector3d& x, double cell = 0.012) {
 // A surface: ray (origin, unit direction) -> distance along the ray, if hit.
 struct Surface {
   bool sphere = false;
+  bool cylinder = false;            // along world y through centre, of `radius` (with sphere false)
   Eigen::Vector3d centre{0, 0, 1};  // sphere centre, or a point of the plane
   double radius = 0.3;
-  Eigen::Vector3d normal{0, 0, -1};  // plane normal
+  Eigen::Vector3d normal{0, 0, -1};   // plane normal
+  float grey_low = 0, grey_high = 1;  // the texture's grey range
+  float Grey(const Eigen::Vector3d& x) const {
+    return grey_low + (grey_high - grey_low) * Texture(x);
+  }
   std::optional<double> Hit(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
+    if (cylinder) {
+      const Eigen::Vector2d oc(o.x() - centre.x(), o.z() - centre.z()), dd(d.x(), d.z());
+      const double a = dd.squaredNorm(), b = oc.dot(dd), c = oc.squaredNorm() - radius * radius;
+      const double disc = b * b - a * c;
+      if (a < 1e-12 || disc < 0) return std::nullopt;
+      const double s = (-b - std::sqrt(disc)) / a;
+      return s > 0 ? std::optional<double>(s) : std::nullopt;
+    }
     if (!sphere) {
       const double den = normal.dot(d);
       if (std::abs(den) < 1e-9) return std::nullopt;
@@ -57,6 +73,21 @@ struct Surface {
   }
 };
 
+// Several surfaces: a ray sees the nearest one it hits.
+struct Layers {
+  std::vector<Surface> surfaces;
+  struct Seen {
+    double distance;
+    const Surface* surface;
+  };
+  std::optional<Seen> Hit(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
+    std::optional<Seen> best;
+    for (const Surface& s : surfaces)
+      if (const auto t = s.Hit(o, d); t && (!best || *t < best->distance)) best = Seen{*t, &s};
+    return best;
+  }
+};
+
 struct SyntheticScene {
   DenseScene scene;
   std::vector<FloatMap> gt_depth;  // per view, z-depth; 0 where the surface is missed
@@ -64,7 +95,7 @@ struct SyntheticScene {
 };
 
 // Cameras on a horizontal arc at distance `distance` from `target`, `step_deg` apart.
-inline SyntheticScene MakeScene(const Surface& surface, int num_views, double step_deg,
+inline SyntheticScene MakeScene(const Layers& layers, int num_views, double step_deg,
                                 int width = 160, int height = 120, double focal = 150,
                                 double distance = 1.0, int num_points = 300) {
   SyntheticScene out;
@@ -96,14 +127,14 @@ inline SyntheticScene MakeScene(const Surface& surface, int num_views, double st
           const Eigen::Vector2d px(c + 0.25 + 0.5 * (s % 2), r + 0.25 + 0.5 * (s / 2));
           const Eigen::Vector3d dir =
               world_from_cam.rotation * CameraRayFromImage(camera, px).normalized();
-          const auto t = surface.Hit(eye, dir);
-          sum += t ? Texture(eye + *t * dir) : 0.0f;
+          const auto seen = layers.Hit(eye, dir);
+          sum += seen ? seen->surface->Grey(eye + seen->distance * dir) : 0.0f;
         }
         grey.at<float>(r, c) = sum / 4;
         const Eigen::Vector3d ray = CameraRayFromImage(camera, {c + 0.5, r + 0.5});
         const Eigen::Vector3d dir = world_from_cam.rotation * ray.normalized();
-        if (const auto t = surface.Hit(eye, dir))
-          depth.at(r, c) = static_cast<float>((pose * (eye + *t * dir)).z());
+        if (const auto seen = layers.Hit(eye, dir))
+          depth.at(r, c) = static_cast<float>((pose * (eye + seen->distance * dir)).z());
       }
     out.scene.views.push_back({image.id, image.name, grey});
     out.gt_depth.push_back(depth);
@@ -120,9 +151,9 @@ inline SyntheticScene MakeScene(const Surface& surface, int num_views, double st
     const Eigen::Vector3d eye = ref_pose.Inverse().translation;
     const Eigen::Vector3d dir =
         ref_pose.Inverse().rotation * CameraRayFromImage(camera, px).normalized();
-    const auto t = surface.Hit(eye, dir);
-    if (!t) continue;
-    const Eigen::Vector3d x = eye + *t * dir;
+    const auto seen = layers.Hit(eye, dir);
+    if (!seen) continue;
+    const Eigen::Vector3d x = eye + seen->distance * dir;
     Point3D p;
     p.id = next_id;
     p.xyz = x;
@@ -147,6 +178,13 @@ inline SyntheticScene MakeScene(const Surface& surface, int num_views, double st
     ++next_id;
   }
   return out;
+}
+
+inline SyntheticScene MakeScene(const Surface& surface, int num_views, double step_deg,
+                                int width = 160, int height = 120, double focal = 150,
+                                double distance = 1.0, int num_points = 300) {
+  return MakeScene(Layers{{surface}}, num_views, step_deg, width, height, focal, distance,
+                   num_points);
 }
 
 }  // namespace handrig::test
