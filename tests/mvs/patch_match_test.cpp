@@ -95,7 +95,7 @@ TEST(PatchMatch, RecoversASlantedTexturedPlane) {
 
 TEST(PatchMatch, RecoversASphereCoarseToFine) {
   test::Surface sphere;
-  sphere.sphere = true;
+  sphere.shape = test::Surface::Shape::kSphere;
   sphere.centre = Eigen::Vector3d(0, 0, 1);
   sphere.radius = 0.25;
   const auto s = test::MakeScene(sphere, 3, 10, 192, 144, 180, 0.8);
@@ -131,17 +131,21 @@ TEST(PatchMatch, RecoversASphereCoarseToFine) {
 
 // A faint cylinder (a finger) lying on a bright, strongly textured plane (a printed table):
 // windows on the finger's rim hold both, and NCC, normalised by variance, follows the textured
-// part unless the bilateral weights drop it. Returns the share of the rim pixels (within 5 px of
-// the table, middle view) whose geometric depth is off by more than 1 %.
-double RimPixelsWithAWrongDepth(double sigma_colour) {
+// part unless the bilateral weights drop it.
+test::SyntheticScene FingerOnATable() {
   test::Surface finger, table;
-  finger.cylinder = true;
+  finger.shape = test::Surface::Shape::kCylinder;
   finger.radius = 0.1;
   finger.centre = Eigen::Vector3d(0, 0, 1.1);
   finger.grey_low = 0.30, finger.grey_high = 0.38;
   table.centre = Eigen::Vector3d(0, 0, 1.2);
   table.grey_low = 0.6, table.grey_high = 1.0;
-  const auto s = test::MakeScene(test::Layers{{finger, table}}, 3, 10);
+  return test::MakeScene(test::Layers{{finger, table}}, 3, 10);
+}
+
+// The share of the finger's rim pixels (within 5 px of the table, middle view) whose geometric
+// depth is off by more than 1 %.
+double RimPixelsWithAWrongDepth(const test::SyntheticScene& s, double sigma_colour) {
   MvsOptions o = TestOptions();
   o.ncc_sigma_colour = sigma_colour;
   Collected out;
@@ -160,9 +164,10 @@ double RimPixelsWithAWrongDepth(double sigma_colour) {
 }
 
 TEST(PatchMatch, TheRimOfAFaintFingerOnATexturedTableIsNotPulledOntoTheTable) {
+  const test::SyntheticScene scene = FingerOnATable();
   const double sigma_default = MvsOptions{}.ncc_sigma_colour;
-  const double with_default = RimPixelsWithAWrongDepth(sigma_default);
-  const double with_wide = RimPixelsWithAWrongDepth(0.1);  // the default before session 11
+  const double with_default = RimPixelsWithAWrongDepth(scene, sigma_default);
+  const double with_wide = RimPixelsWithAWrongDepth(scene, 0.1);  // the default before session 11
   std::printf("rim pixels with a wrong depth: sigma %.2f %.3f, sigma 0.10 %.3f\n", sigma_default,
               with_default, with_wide);
   EXPECT_LT(with_default, 0.05);

@@ -41,9 +41,9 @@ inline float Texture(const Eigen::Vector3d& x, double cell = 0.012) {
 
 // A surface: ray (origin, unit direction) -> distance along the ray, if hit.
 struct Surface {
-  bool sphere = false;
-  bool cylinder = false;            // along world y through centre, of `radius` (with sphere false)
-  Eigen::Vector3d centre{0, 0, 1};  // sphere centre, or a point of the plane
+  enum class Shape { kPlane, kSphere, kCylinder };  // the cylinder's axis: world y
+  Shape shape = Shape::kPlane;
+  Eigen::Vector3d centre{0, 0, 1};  // sphere centre, a point of the plane or of the axis
   double radius = 0.3;
   Eigen::Vector3d normal{0, 0, -1};   // plane normal
   float grey_low = 0, grey_high = 1;  // the texture's grey range
@@ -51,7 +51,7 @@ struct Surface {
     return grey_low + (grey_high - grey_low) * Texture(x);
   }
   std::optional<double> Hit(const Eigen::Vector3d& o, const Eigen::Vector3d& d) const {
-    if (cylinder) {
+    if (shape == Shape::kCylinder) {
       const Eigen::Vector2d oc(o.x() - centre.x(), o.z() - centre.z()), dd(d.x(), d.z());
       const double a = dd.squaredNorm(), b = oc.dot(dd), c = oc.squaredNorm() - radius * radius;
       const double disc = b * b - a * c;
@@ -59,7 +59,7 @@ struct Surface {
       const double s = (-b - std::sqrt(disc)) / a;
       return s > 0 ? std::optional<double>(s) : std::nullopt;
     }
-    if (!sphere) {
+    if (shape == Shape::kPlane) {
       const double den = normal.dot(d);
       if (std::abs(den) < 1e-9) return std::nullopt;
       const double s = normal.dot(centre - o) / den;
