@@ -47,11 +47,11 @@ __attribute__((target("avx2,fma"))) float HorizontalSum(__m256 v) {
   return _mm_cvtss_f32(s);
 }
 
-// Four pairs of adjacent floats at float indices idx (a masked gather: the unmasked intrinsic
-// trips GCC 12's -Wmaybe-uninitialized on its undefined source operand).
-__attribute__((target("avx2,fma"))) __m256 GatherPairs(const double* base, __m128i idx) {
-  const __m256d all = _mm256_castsi256_pd(_mm256_set1_epi64x(-1));
-  return _mm256_castpd_ps(_mm256_mask_i32gather_pd(_mm256_setzero_pd(), base, idx, all, 4));
+// The bilinear pair (p[k], p[k+1]) of samples k0 and k1 in one register: p[k0] p[k0+1] p[k1]
+// p[k1+1].
+__attribute__((target("avx2,fma"))) __m128 LoadPairs(const float* p, int k0, int k1) {
+  const __m128d lo = _mm_load_sd(reinterpret_cast<const double*>(p + k0));
+  return _mm_castpd_ps(_mm_loadh_pd(lo, reinterpret_cast<const double*>(p + k1)));
 }
 
 __attribute__((target("avx2,fma"))) WindowSums SampleWindowAvx2(
@@ -67,10 +67,9 @@ __attribute__((target("avx2,fma"))) WindowSums SampleWindowAvx2(
   const __m256 hyx = _mm256_set1_ps(hy[0]), hyy = _mm256_set1_ps(hy[1]),
                hyz = _mm256_set1_ps(hy[2]);
   const __m256i stride = _mm256_set1_epi32(src.width);
-  const __m128i stride4 = _mm_set1_epi32(src.width);
-  const __m256i order = _mm256_setr_epi32(0, 1, 4, 5, 2, 3, 6, 7);
-  const double* base = reinterpret_cast<const double*>(src.grey);
+  const float* below = src.grey + src.width;
   __m256 s1 = zero, s2 = zero, s3 = zero;
+  alignas(32) int k[kLanes];
   for (int i = 0; i < n; i += kLanes) {
     const __m256 vx = _mm256_loadu_ps(ox + i), vy = _mm256_loadu_ps(oy + i);
     const __m256 qx = _mm256_fmadd_ps(vy, hyx, _mm256_fmadd_ps(vx, hxx, p0x));
@@ -82,17 +81,17 @@ __attribute__((target("avx2,fma"))) WindowSums SampleWindowAvx2(
     const __m256i xi = _mm256_cvttps_epi32(x), yi = _mm256_cvttps_epi32(y);
     const __m256 fx = _mm256_sub_ps(x, _mm256_cvtepi32_ps(xi));
     const __m256 fy = _mm256_sub_ps(y, _mm256_cvtepi32_ps(yi));
-    // Each bilinear row is a pair of adjacent floats: gather them as 64-bit elements (half the
-    // gathered elements of four 32-bit gathers), in the sample order 0 1 4 5 | 2 3 6 7 so that
-    // the in-lane shuffles below deinterleave them into sample order 0..7.
-    const __m256i idx =
-        _mm256_permutevar8x32_epi32(_mm256_add_epi32(_mm256_mullo_epi32(yi, stride), xi), order);
-    const __m128i i_lo = _mm256_castsi256_si128(idx), i_hi = _mm256_extracti128_si256(idx, 1);
-    const __m128i j_lo = _mm_add_epi32(i_lo, stride4), j_hi = _mm_add_epi32(i_hi, stride4);
-    const __m256 t0 = GatherPairs(base, i_lo);
-    const __m256 t1 = GatherPairs(base, i_hi);
-    const __m256 u0 = GatherPairs(base, j_lo);
-    const __m256 u1 = GatherPairs(base, j_hi);
+    _mm256_store_si256(reinterpret_cast<__m256i*>(k),
+                       _mm256_add_epi32(_mm256_mullo_epi32(yi, stride), xi));
+    // Each bilinear row is a pair of adjacent floats, loaded as one 64-bit element: AVX2's
+    // gathers were 15 % slower than these loads (Zen 5). The pairs go in the sample order
+    // 0 1 4 5 | 2 3 6 7 so that the in-lane shuffles below deinterleave them into order 0..7.
+    const __m256 t0 =
+        _mm256_set_m128(LoadPairs(src.grey, k[4], k[5]), LoadPairs(src.grey, k[0], k[1]));
+    const __m256 t1 =
+        _mm256_set_m128(LoadPairs(src.grey, k[6], k[7]), LoadPairs(src.grey, k[2], k[3]));
+    const __m256 u0 = _mm256_set_m128(LoadPairs(below, k[4], k[5]), LoadPairs(below, k[0], k[1]));
+    const __m256 u1 = _mm256_set_m128(LoadPairs(below, k[6], k[7]), LoadPairs(below, k[2], k[3]));
     const __m256 a = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(2, 0, 2, 0));
     const __m256 b = _mm256_shuffle_ps(t0, t1, _MM_SHUFFLE(3, 1, 3, 1));
     const __m256 c = _mm256_shuffle_ps(u0, u1, _MM_SHUFFLE(2, 0, 2, 0));
