@@ -13,18 +13,25 @@
 namespace handrig {
 
 void WriteFileAtomic(const std::filesystem::path& path, const std::string& bytes) {
+  WriteFileAtomic(path, {std::string_view(bytes)});
+}
+
+void WriteFileAtomic(const std::filesystem::path& path,
+                     std::initializer_list<std::string_view> parts) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const auto tmp = path.string() + ".tmp" + std::to_string(getpid());
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) throw Error("cannot write " + path.string(), std::strerror(errno));
-  size_t written = 0;
-  while (written < bytes.size()) {
-    const ssize_t n = write(fd, bytes.data() + written, bytes.size() - written);
-    if (n < 0) {
-      close(fd);
-      throw Error("cannot write " + path.string(), std::strerror(errno), "is the disk full?");
+  for (const std::string_view bytes : parts) {
+    size_t written = 0;
+    while (written < bytes.size()) {
+      const ssize_t n = write(fd, bytes.data() + written, bytes.size() - written);
+      if (n < 0) {
+        close(fd);
+        throw Error("cannot write " + path.string(), std::strerror(errno), "is the disk full?");
+      }
+      written += static_cast<size_t>(n);
     }
-    written += static_cast<size_t>(n);
   }
   fsync(fd);
   close(fd);
@@ -32,11 +39,23 @@ void WriteFileAtomic(const std::filesystem::path& path, const std::string& bytes
 }
 
 std::string ReadFile(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error("cannot read " + path.string(), "the file is missing or unreadable");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  const std::streamoff size = in.tellg();
+  if (size < 0) {  // not a regular file (a pipe): read it as a stream
+    in.clear();
+    in.seekg(0);
+    std::ostringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  }
+  // One read into a buffer of the file's size: a string stream copies a 23 MB normal map
+  // through its growing buffer several times (0.16 s against 0.01 s).
+  std::string bytes(static_cast<size_t>(size), '\0');
+  in.seekg(0);
+  if (!in.read(bytes.data(), size))
+    throw Error("cannot read " + path.string(), "the file ended early or could not be read");
+  return bytes;
 }
 
 void WriteJson(const std::filesystem::path& path, const nlohmann::json& json) {
@@ -48,7 +67,8 @@ nlohmann::json ReadJson(const std::filesystem::path& path) {
   try {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::exception& e) {
-    throw Error("cannot parse " + path.string(), e.what(), "the file is damaged; re-run the stage that writes it");
+    throw Error("cannot parse " + path.string(), e.what(),
+                "the file is damaged; re-run the stage that writes it");
   }
 }
 

@@ -1,8 +1,10 @@
 #include "handrig/io/depth_map.h"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cstring>
+#include <fstream>
 #include <string>
 #include <system_error>
 
@@ -67,19 +69,30 @@ float FloatMap::at(int row, int col, int ch) const {
 }
 
 FloatMap ReadColmapMap(const std::filesystem::path& path) {
-  const std::string bytes = ReadFile(path);
+  // The header, then the values straight into the map (one buffer: a 23 MB normal map read
+  // through a string first took twice the time, most of it faulting in fresh pages).
+  std::ifstream in(path, std::ios::binary | std::ios::ate);
+  if (!in) throw Error("cannot read " + path.string(), "the file is missing or unreadable");
+  const std::streamoff size = in.tellg();
+  std::string header(static_cast<size_t>(std::clamp<std::streamoff>(size, 0, kMaxHeaderLength + 1)),
+                     '\0');
+  in.seekg(0);
+  if (size < 0 || !in.read(header.data(), static_cast<std::streamsize>(header.size())))
+    ThrowBadMap(path, "the file could not be read");
   int dims[3];
-  const size_t offset = ParseHeader(bytes, path, dims);
+  const size_t offset = ParseHeader(header, path, dims);
   CheckDimensions(dims, path);
   FloatMap map{dims[0], dims[1], dims[2], {}};
   const size_t count = static_cast<size_t>(dims[0]) * dims[1] * dims[2];
-  const size_t have = bytes.size() - offset;
+  const size_t have = static_cast<size_t>(size) - offset;
   if (have != count * sizeof(float))
     ThrowBadMap(path, "the header promises " + std::to_string(count * sizeof(float)) +
                           " bytes of data but the file has " + std::to_string(have) +
                           (have < count * sizeof(float) ? " (truncated)" : ""));
   map.data.resize(count);
-  std::memcpy(map.data.data(), bytes.data() + offset, have);
+  in.seekg(static_cast<std::streamoff>(offset));
+  if (!in.read(reinterpret_cast<char*>(map.data.data()), static_cast<std::streamsize>(have)))
+    ThrowBadMap(path, "the file could not be read to its end");
   return map;
 }
 
@@ -87,10 +100,10 @@ void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map) {
   HR_CHECK(map.width > 0 && map.height > 0 && map.channels > 0, "empty FloatMap");
   HR_CHECK(map.data.size() == static_cast<size_t>(map.width) * map.height * map.channels,
            "FloatMap data size does not match its dimensions");
-  std::string bytes = std::to_string(map.width) + "&" + std::to_string(map.height) + "&" +
-                      std::to_string(map.channels) + "&";
-  bytes.append(reinterpret_cast<const char*>(map.data.data()), map.data.size() * sizeof(float));
-  WriteFileAtomic(path, bytes);
+  const std::string header = std::to_string(map.width) + "&" + std::to_string(map.height) + "&" +
+                             std::to_string(map.channels) + "&";
+  WriteFileAtomic(path, {header, std::string_view(reinterpret_cast<const char*>(map.data.data()),
+                                                  map.data.size() * sizeof(float))});
 }
 
 }  // namespace handrig
