@@ -26,8 +26,8 @@ cv::Mat ReadGrey(const fs::path& path, const Camera& camera) {
   try {
     cv::Mat grey = ToGreyFloat(ReadImage(path));
     if (grey.cols == camera.width && grey.rows == camera.height) return grey;
-    spdlog::warn("mvs: {} is {}x{}, its camera {}x{}; skipped", path.string(), grey.cols,
-                 grey.rows, camera.width, camera.height);
+    spdlog::warn("mvs: {} is {}x{}, its camera {}x{}; skipped", path.string(), grey.cols, grey.rows,
+                 camera.width, camera.height);
   } catch (const Error& e) {
     spdlog::warn("mvs: cannot read {}: {}; skipped", path.string(), e.what());
   }
@@ -75,7 +75,7 @@ bool ReadViewMaps(const fs::path& stereo_dir, const std::string& name, MapKind k
   const std::string file = name + "." + MapKindName(kind) + ".bin";
   try {
     *depth = ReadColmapMap(stereo_dir / "depth_maps" / file);
-    *normal = ReadColmapMap(stereo_dir / "normal_maps" / file);
+    if (normal) *normal = ReadColmapMap(stereo_dir / "normal_maps" / file);
   } catch (const Error& e) {
     spdlog::warn("mvs: cannot read back the maps of {}: {}", name, e.what());
     return false;

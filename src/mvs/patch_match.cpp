@@ -8,10 +8,10 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <list>
 #include <map>
 #include <memory>
-#include <cmath>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
 
@@ -586,7 +586,10 @@ double SecondsSince(std::chrono::steady_clock::time_point t) {
 class PyramidCache {
  public:
   PyramidCache(const DenseScene& scene, const MvsOptions& options, size_t capacity)
-      : scene_(scene), options_(options), capacity_(capacity), cached_(scene.views.size()),
+      : scene_(scene),
+        options_(options),
+        capacity_(capacity),
+        cached_(scene.views.size()),
         failed_(scene.views.size(), false) {}
 
   // Whether the view has an image (loaded, or a loader that has not failed yet).
@@ -632,8 +635,12 @@ class PyramidCache {
 };
 
 struct ViewMaps {
-  FloatMap depth, normal;
+  FloatMap depth, normal;  // normal empty (width 0) when it was not asked for
 };
+
+// Whether MapStore::Get must return the normals too (the reference view) or the depth alone
+// suffices (a source view).
+enum class MapsNeeded { kDepth, kDepthAndNormal };
 
 // The photometric maps of the views, for the geometric pass. Without a loader all are kept;
 // with one, the `capacity` most recently used are kept and the others are read back through it.
@@ -648,11 +655,12 @@ class MapStore {
   }
 
   // nullptr when the view has no maps.
-  std::shared_ptr<const ViewMaps> Get(size_t v, const std::string& name) {
-    if (!cached_[v]) {
+  std::shared_ptr<const ViewMaps> Get(size_t v, const std::string& name, MapsNeeded needed) {
+    const bool with_normal = needed == MapsNeeded::kDepthAndNormal;
+    if (!cached_[v] || (with_normal && cached_[v]->normal.width == 0)) {
       if (!loader_) return nullptr;
       ViewMaps maps;
-      if (!loader_(name, &maps.depth, &maps.normal)) return nullptr;
+      if (!loader_(name, &maps.depth, with_normal ? &maps.normal : nullptr)) return nullptr;
       cached_[v] = std::make_shared<const ViewMaps>(std::move(maps));
     }
     Touch(v);
@@ -867,7 +875,8 @@ class MvsRun {
     MvsViewStats& stats = summary_.views[v];
     ViewState& st = states_[v];
     if (!stats.has_maps) return;
-    const std::shared_ptr<const ViewMaps> own = maps_.Get(v, stats.name);
+    const std::shared_ptr<const ViewMaps> own =
+        maps_.Get(v, stats.name, MapsNeeded::kDepthAndNormal);
     const std::shared_ptr<const ViewPyramid> pyramid = st.usable ? cache_.Get(v) : nullptr;
     const cv::Size size = FinestSize(CameraOf(v), options_.max_image_size);
     FloatMap depth = FloatMap::Filled(size.width, size.height, 1, 0);
@@ -883,7 +892,7 @@ class MvsRun {
       std::vector<PosedView> posed;
       for (size_t si : st.sources) {
         auto p = cache_.Get(si);
-        auto m = maps_.Get(si, scene_.views[si].name);
+        auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
         if (!p || !m) continue;
         src_depths.push_back(&m->depth);
         posed.push_back({p->levels[0].camera, p->cam_from_world});
@@ -913,8 +922,8 @@ class MvsRun {
       const GeometricFilterOptions filter{
           options_.filter_min_consistent_views, options_.filter_max_reprojection_error_px,
           options_.filter_max_depth_rel_diff, options_.filter_min_triangulation_angle_deg};
-      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, posed, src_depths,
-                                   filter, &depth, &normal);
+      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, posed, src_depths, filter,
+                                   &depth, &normal);
       FilterEdgesAndSpeckles(options_, &depth, &normal);
       stats.seconds_geometric_filter += SecondsSince(filter_start);
     }

@@ -254,17 +254,22 @@ TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
     v.grey = cv::Mat();
   }
   Collected lazy;
-  int reloads = 0;
+  int reloads = 0, depth_only = 0;
   const MvsMapLoader reload = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
     ++reloads;
     const auto it = lazy.photometric.find(name);
     if (it == lazy.photometric.end()) return false;
-    *depth = it->second.depth, *normal = it->second.normal;
+    *depth = it->second.depth;
+    if (normal)
+      *normal = it->second.normal;
+    else
+      ++depth_only;
     return true;
   };
   RunMvs(s.scene, o, Collect(&lazy), reload);
   EXPECT_GT(loads, 6);  // evicted pyramids were rebuilt
   EXPECT_GE(reloads, 6);
+  EXPECT_GT(depth_only, 0);  // a source view's normals are not read back
   ASSERT_EQ(lazy.geometric.size(), 6u);
   for (const auto& [name, r] : eager.geometric) {
     const FloatMap& d = lazy.geometric.at(name).depth;

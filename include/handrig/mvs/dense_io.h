@@ -24,8 +24,8 @@ cv::Mat ToGreyFloat(const cv::Mat& bgr);
 // created as needed), COLMAP's format (io/depth_map.h).
 void WriteViewMaps(const std::filesystem::path& stereo_dir, const MvsViewResult& result);
 
-// Reads back what WriteViewMaps wrote for the named view; false (with a warning) when either file
-// is missing or unreadable. For RunMvs's map loader.
+// Reads back what WriteViewMaps wrote for the named view (the depth only when normal is null);
+// false (with a warning) when a file is missing or unreadable. For RunMvs's map loader.
 bool ReadViewMaps(const std::filesystem::path& stereo_dir, const std::string& name, MapKind kind,
                   FloatMap* depth, FloatMap* normal);
 

@@ -180,7 +180,8 @@ struct MvsSummary {
 
 using MvsViewCallback = std::function<void(const MvsViewResult&)>;
 // Reads back the photometric maps that on_view received for the named view (e.g. from the
-// files WriteViewMaps wrote); false when they cannot be read.
+// files WriteViewMaps wrote); false when they cannot be read. normal is null when only the depth
+// is wanted (a source view in the geometric pass: its normals, 3/4 of the bytes, are not used).
 using MvsMapLoader =
     std::function<bool(const std::string& name, FloatMap* depth, FloatMap* normal)>;
 
