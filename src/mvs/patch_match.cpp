@@ -107,16 +107,6 @@ struct Rng {
   float Uniform() { return static_cast<float>(Next() >> 40) * (1.0f / 16777216.0f); }  // [0,1)
 };
 
-inline float Sample(const Level& level, float x, float y) {
-  x = std::clamp(x, 0.0f, level.width - 1.001f);
-  y = std::clamp(y, 0.0f, level.height - 1.001f);
-  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
-  const float fx = x - x0, fy = y - y0;
-  const float* p = level.grey.data() + static_cast<size_t>(y0) * level.width + x0;
-  return (1 - fy) * ((1 - fx) * p[0] + fx * p[1]) +
-         fy * ((1 - fx) * p[level.width] + fx * p[level.width + 1]);
-}
-
 struct SourceCtx {
   const Level* level = nullptr;
   Eigen::Matrix3f a;                // K_s R K_r⁻¹
