@@ -139,16 +139,14 @@ struct Window {
 
 class PatchMatcher {
  public:
-  PatchMatcher(const Level& ref, const Rigid3d& ref_pose, const std::vector<SourceCtx>& sources,
-               const DepthRange& range, const PixelBox& roi, const MvsOptions& options,
-               bool geometric)
+  PatchMatcher(const Level& ref, const std::vector<SourceCtx>& sources, const DepthRange& range,
+               const PixelBox& roi, const MvsOptions& options, bool geometric)
       : ref_(ref),
         sources_(sources),
         range_(range),
         roi_(roi),
         options_(options),
         geometric_(geometric) {
-    (void)ref_pose;
     for (int dy = -options.window_radius; dy <= options.window_radius; dy += options.window_step)
       for (int dx = -options.window_radius; dx <= options.window_radius; dx += options.window_step)
         offsets_.push_back({dx, dy});
@@ -797,7 +795,7 @@ class MvsRun {
       else
         hyp = Upsample(hyp, ref.width, ref.height);
       const std::vector<SourceCtx> ctx = MakeSources(pyramid, level, srcs, {});
-      PatchMatcher matcher(ref, pyramid.cam_from_world, ctx, st.range, box, options_, false);
+      PatchMatcher matcher(ref, ctx, st.range, box, options_, false);
       const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ (static_cast<uint64_t>(level) << 24);
       const auto level_start = std::chrono::steady_clock::now();
       matcher.Initialise(&hyp, seed);
@@ -898,7 +896,7 @@ class MvsRun {
           for (int k = 0; k < 3; ++k) hyp.normal[3 * i + k] = normal.at(r, c, k);
         }
       const std::vector<SourceCtx> ctx = MakeSources(*pyramid, 0, Raw(srcs), src_depths);
-      PatchMatcher matcher(ref, pyramid->cam_from_world, ctx, st.range, st.roi, options_, true);
+      PatchMatcher matcher(ref, ctx, st.range, st.roi, options_, true);
       const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ 0xfeedull;
       const auto geom_start = std::chrono::steady_clock::now();
       if (!ctx.empty() && options_.num_geom_iterations > 0) {  // 0: the filter alone
