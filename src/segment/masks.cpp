@@ -171,6 +171,14 @@ HandMask HandMasker::Mask(const SegmentView& view, const cv::Mat& image, const F
     cv::Mat inner, outer;
     cv::erode(mask, inner, Disc(o.grabcut_band_px));
     cv::dilate(mask, outer, Disc(o.grabcut_band_px));
+    if (has_depth && o.grabcut_unseen_band_px > o.grabcut_band_px) {
+      // Where the depth shows the table beside the hand, the border is known; where it shows
+      // nothing, GrabCut may grow the hand further.
+      cv::Mat wide;
+      cv::dilate(mask, wide, Disc(o.grabcut_unseen_band_px));
+      const cv::Mat no_depth(h, w, CV_32FC1, const_cast<float*>(depth.data.data()));
+      outer |= wide & (no_depth <= 0);
+    }
     cv::Rect roi = cv::boundingRect(outer);
     const int pad = 4 * o.grabcut_band_px;
     roi = cv::Rect(roi.x - pad, roi.y - pad, roi.width + 2 * pad, roi.height + 2 * pad) &

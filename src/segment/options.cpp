@@ -23,6 +23,8 @@ void SegmentOptions::Describe(Fields& f) {
   f("grabcut", grabcut, "mask: when GrabCut refines the border");
   f("grabcut_iterations", grabcut_iterations, "mask: GrabCut iterations");
   f("grabcut_band_px", grabcut_band_px, "mask: GrabCut decides within this band of the border, px");
+  f("grabcut_unseen_band_px", grabcut_unseen_band_px,
+    "mask: ... and where there is no depth, within this band of it, px");
 }
 
 void SegmentOptions::Check() const {
@@ -45,6 +47,8 @@ void SegmentOptions::Check() const {
   Require(grabcut_iterations >= 1 && grabcut_iterations <= 20, "segment.grabcut_iterations",
           "in [1, 20]");
   Require(grabcut_band_px >= 1 && grabcut_band_px <= 50, "segment.grabcut_band_px", "in [1, 50]");
+  Require(grabcut_unseen_band_px >= 0 && grabcut_unseen_band_px <= 50,
+          "segment.grabcut_unseen_band_px", "in [0, 50]");
 }
 
 }  // namespace handrig

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <numeric>
 #include <opencv2/imgcodecs.hpp>
 
 #include "hand_scene.h"
@@ -219,12 +220,8 @@ double IoU(const cv::Mat& a, const cv::Mat& b) {
   return static_cast<double>(cv::countNonZero(i)) / std::max(1, cv::countNonZero(u));
 }
 
-TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
-  const HandScene& s = Scene();
-  const auto views = Views(s);
-  SegmentOptions o;
-  const SegmentResult r = SegmentHandPoints({s.cloud, s.visibility, views, Joints(s), 1}, o);
-  // The scene to render depth from: GT hand, table, backdrop wall.
+// The scene to render depth from: the GT hand, the table (z = 0) and the backdrop wall.
+RayCaster SceneCaster(const HandScene& s) {
   std::vector<Eigen::Vector3f> verts = s.gt.vertices;
   std::vector<Eigen::Vector3i> faces = s.gt.faces;
   auto quad = [&](std::array<Eigen::Vector3f, 4> q) {
@@ -235,7 +232,58 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
   };
   quad({Eigen::Vector3f(-1, -1, 0), {1, -1, 0}, {1, 1, 0}, {-1, 1, 0}});
   quad({Eigen::Vector3f(-1, 0.6f, 0), {1, 0.6f, 0}, {1, 0.6f, 1}, {-1, 0.6f, 1}});
-  const RayCaster caster(verts, faces);
+  return RayCaster(verts, faces);
+}
+
+// The world point of depth pixel (row, col).
+Eigen::Vector3d PixelPoint(const SegmentView& view, const FloatMap& depth, int row, int col) {
+  const Eigen::Matrix3d world_from_cam = view.cam_from_world.rotation.inverse().toRotationMatrix();
+  return CameraCenter(view.cam_from_world) +
+         world_from_cam *
+             (depth.at(row, col) * CameraRayFromImage(view.camera, {col + 0.5, row + 0.5}));
+}
+
+cv::Mat SampleImage(const SegmentView& view) {
+  const auto path = std::filesystem::path(HANDRIG_SOURCE_DIR) / "samples/hand24/images" / view.name;
+  return ApplyExifOrientation(ReadImage(path), ReadExif(path).orientation);
+}
+
+// The GT mask of a view distal to the wrist cut (the GT masks show the forearm stub up to the
+// sleeve; ours stop at the cut). depth: the view's exact depth.
+cv::Mat GtMaskDistalToCut(const SegmentView& view, const FloatMap& depth, const Plane3& cut) {
+  cv::Mat gt = cv::imread(
+      (test::Hand24Gt() / "masks" / (std::filesystem::path(view.name).stem().string() + ".png"))
+          .string(),
+      cv::IMREAD_GRAYSCALE);
+  HR_CHECK(!gt.empty());
+  for (int row = 0; row < gt.rows; ++row)
+    for (int col = 0; col < gt.cols; ++col)
+      if (gt.at<uint8_t>(row, col) && cut.SignedDistance(PixelPoint(view, depth, row, col)) < 0)
+        gt.at<uint8_t>(row, col) = 0;
+  return gt;
+}
+
+// 2D keypoints: the joints projected.
+std::vector<Eigen::Vector2d> ProjectedJoints(const HandScene& s, const SegmentView& view) {
+  std::vector<Eigen::Vector2d> kps;
+  for (const auto& j : s.joints) {
+    Eigen::Vector2d px;
+    if (ProjectWorldPoint(view.camera, view.cam_from_world, j, &px)) kps.push_back(px);
+  }
+  return kps;
+}
+
+double Median(std::vector<double> x) {
+  std::sort(x.begin(), x.end());
+  return x[x.size() / 2];
+}
+
+TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
+  const HandScene& s = Scene();
+  const auto views = Views(s);
+  SegmentOptions o;
+  const SegmentResult r = SegmentHandPoints({s.cloud, s.visibility, views, Joints(s), 1}, o);
+  const RayCaster caster = SceneCaster(s);
   // Variants: depth silhouette alone, depth + GrabCut (the default), splats + GrabCut (no depth),
   // splats alone. This depth is exact, so GrabCut (drawn by shadows) can only lose here; on MVS
   // depth, which bleeds across silhouettes, it wins (see MaskRefine).
@@ -245,34 +293,11 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
   const HandMasker without(r.hand_points, r.planes, never, 1);
   std::vector<double> iou[4];
   for (size_t v = 0; v < views.size(); v += 4) {
-    const auto path =
-        std::filesystem::path(HANDRIG_SOURCE_DIR) / "samples/hand24/images" / views[v].name;
-    const cv::Mat image = ApplyExifOrientation(ReadImage(path), ReadExif(path).orientation);
-    cv::Mat gt = cv::imread((test::Hand24Gt() / "masks" /
-                             (std::filesystem::path(views[v].name).stem().string() + ".png"))
-                                .string(),
-                            cv::IMREAD_GRAYSCALE);
-    ASSERT_FALSE(gt.empty());
+    const cv::Mat image = SampleImage(views[v]);
     ASSERT_EQ(image.cols, views[v].camera.width);
     const FloatMap depth = RenderDepth(caster, s.cameras[v]);
-    // The GT masks show the forearm stub up to the sleeve; ours stop at the wrist cut.
-    const Eigen::Matrix3d world_from_cam =
-        views[v].cam_from_world.rotation.inverse().toRotationMatrix();
-    const Eigen::Vector3d centre = CameraCenter(views[v].cam_from_world);
-    for (int row = 0; row < gt.rows; ++row)
-      for (int col = 0; col < gt.cols; ++col) {
-        const Eigen::Vector3d x =
-            centre + world_from_cam * (depth.at(row, col) *
-                                       CameraRayFromImage(views[v].camera, {col + 0.5, row + 0.5}));
-        if (gt.at<uint8_t>(row, col) && r.wrist_cut->SignedDistance(x) < 0)
-          gt.at<uint8_t>(row, col) = 0;
-      }
-    // 2D keypoints: the joints projected.
-    std::vector<Eigen::Vector2d> kps;
-    for (const auto& j : s.joints) {
-      Eigen::Vector2d px;
-      if (ProjectWorldPoint(views[v].camera, views[v].cam_from_world, j, &px)) kps.push_back(px);
-    }
+    const cv::Mat gt = GtMaskDistalToCut(views[v], depth, *r.wrist_cut);
+    const std::vector<Eigen::Vector2d> kps = ProjectedJoints(s, views[v]);
     const HandMask masks[4] = {without.Mask(views[v], image, depth, kps),
                                standard.Mask(views[v], image, depth, kps),
                                standard.Mask(views[v], image, FloatMap(), kps),
@@ -294,14 +319,66 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
       }
     }
   }
-  auto median = [](std::vector<double> x) {
-    std::sort(x.begin(), x.end());
-    return x[x.size() / 2];
+  EXPECT_GE(Median(iou[0]), 0.97);  // the issue asks for 0.95
+  EXPECT_GE(Median(iou[1]), 0.93);
+  EXPECT_GE(Median(iou[2]), 0.90);
+  EXPECT_GE(Median(iou[3]), 0.85);
+}
+
+// MVS finds no depth on the lower sides of the fingers and the palm, which the cameras above the
+// table see only at grazing angles, and the fused cloud has no points there: here the hand's
+// depth pixels and points within 10 mm of the table (the lower half of a finger lying on it) are
+// taken away; the table keeps its depth. GrabCut then has to find the skin's border by colour
+// beyond its usual band.
+TEST(HandMasker, ColourFindsTheLowerSidesThatHaveNoDepth) {
+  const HandScene& s = Scene();
+  const auto views = Views(s);
+  constexpr double kUnseenHeight = 0.010;
+  PointCloud seen;
+  std::vector<std::vector<uint32_t>> seen_visibility;
+  for (size_t i = 0; i < s.cloud.size(); ++i)
+    if (!s.is_hand[i] || s.cloud.positions[i].z() > kUnseenHeight) {
+      seen.positions.push_back(s.cloud.positions[i]);
+      if (s.cloud.HasNormals()) seen.normals.push_back(s.cloud.normals[i]);
+      if (s.cloud.HasColors()) seen.colors.push_back(s.cloud.colors[i]);
+      seen_visibility.push_back(s.visibility[i]);
+    }
+  SegmentOptions band_only;
+  band_only.grabcut_unseen_band_px = 0;
+  const SegmentResult r =
+      SegmentHandPoints({seen, seen_visibility, views, Joints(s), 1}, SegmentOptions());
+  const HandMasker standard(r.hand_points, r.planes, SegmentOptions(), 1);
+  const HandMasker narrow(r.hand_points, r.planes, band_only, 1);
+  const RayCaster caster = SceneCaster(s);
+  std::vector<double> iou_narrow, iou_standard;
+  for (size_t v = 0; v < views.size(); v += 4) {
+    const FloatMap exact = RenderDepth(caster, s.cameras[v]);
+    const cv::Mat gt = GtMaskDistalToCut(views[v], exact, *r.wrist_cut);
+    FloatMap depth = exact;
+    for (int row = 0; row < depth.height; ++row)
+      for (int col = 0; col < depth.width; ++col)
+        if (gt.at<uint8_t>(row, col) && PixelPoint(views[v], exact, row, col).z() < kUnseenHeight)
+          depth.at(row, col) = 0;
+    const cv::Mat image = SampleImage(views[v]);
+    const std::vector<Eigen::Vector2d> kps = ProjectedJoints(s, views[v]);
+    iou_narrow.push_back(IoU(narrow.Mask(views[v], image, depth, kps).mask, gt));
+    iou_standard.push_back(IoU(standard.Mask(views[v], image, depth, kps).mask, gt));
+    std::printf("%s: IoU band only %.4f, with the unseen band %.4f\n", views[v].name.c_str(),
+                iou_narrow.back(), iou_standard.back());
+  }
+  const auto mean = [](const std::vector<double>& x) {
+    return std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
   };
-  EXPECT_GE(median(iou[0]), 0.97);  // the issue asks for 0.95
-  EXPECT_GE(median(iou[1]), 0.93);
-  EXPECT_GE(median(iou[2]), 0.90);
-  EXPECT_GE(median(iou[3]), 0.85);
+  const double worst_narrow = *std::min_element(iou_narrow.begin(), iou_narrow.end());
+  const double worst_standard = *std::min_element(iou_standard.begin(), iou_standard.end());
+  std::printf("IoU mean / worst: band only %.4f / %.4f, with the unseen band %.4f / %.4f\n",
+              mean(iou_narrow), worst_narrow, mean(iou_standard), worst_standard);
+  // Measured: band only 0.9547 / 0.9369, with the unseen band 0.9641 / 0.9594. The side views
+  // gain (view_000 0.942 -> 0.971), the views from above lose nothing: where the depth shows the
+  // table, the border stays.
+  EXPECT_GT(mean(iou_standard), mean(iou_narrow) + 0.005);
+  EXPECT_GT(worst_standard, worst_narrow + 0.01);
+  for (size_t k = 0; k < iou_narrow.size(); ++k) EXPECT_GT(iou_standard[k], iou_narrow[k] - 0.002);
 }
 
 // GrabCut's k-means draws from OpenCV's per-thread RNG: a view's mask must not depend on which

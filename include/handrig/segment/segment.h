@@ -103,6 +103,12 @@ struct SegmentOptions {
   MaskRefine grabcut = MaskRefine::kAlways;  // when GrabCut refines the border
   int grabcut_iterations = 3;                // GrabCut iterations
   int grabcut_band_px = 3;  // GrabCut decides only within this band around the border
+  // ... and also, out to this distance, where the depth map has no value: a finger's lower side,
+  // seen at a grazing angle, often has no depth, and there only the colour can tell skin from
+  // table; where the depth shows the table, the border stays. Measured on the synthetic captures
+  // (MVS depth), mask IoU median 0 -> 10 px: spread25 0.941 -> 0.956, spread50 0.961 -> 0.961,
+  // spread100 0.957 -> 0.956, curl50 0.951 -> 0.965 (16 px: spread25 0.959). 0: the band alone.
+  int grabcut_unseen_band_px = 10;
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
@@ -178,7 +184,7 @@ struct HandMask {
 //     mask_point_distance_mm of a hand point and not on or behind a removed plane;
 //  3. the connected components that contain a 2D keypoint (else the largest), holes closed;
 //  4. GrabCut (with the image; see MaskRefine) decides the pixels within grabcut_band_px of the
-//     border.
+//     border, and those without depth within grabcut_unseen_band_px of it.
 class HandMasker {
  public:
   // planes: SegmentResult::planes; depth pixels on or behind them are never hand (the table
