@@ -225,6 +225,11 @@ struct HandBound {
   // punch a tunnel through observed surface. The carving acts on the space that no point
   // supports (the unseen palm's Poisson bulge, webs between and under the fingers).
   const NearSamples* seen = nullptr;
+  // The tube prior is held back only by the samples its tubes explain (within the fitted radius
+  // + margin, or where no tube applies): a sample farther out, where the tube carves, is not the
+  // finger's surface as its circle fit sees it, but mostly a depth edge bleeding into the gap
+  // between two fingers, and must not keep the gap filled (tests/mesh/tube_prior_test).
+  const NearSamples* seen_by_tube = nullptr;
   Eigen::AlignedBox3d box;
 
   double operator()(const Eigen::Vector3d& p, BoundTerm* term = nullptr) const {
@@ -238,11 +243,17 @@ struct HandBound {
         if (d > 0) t = BoundTerm::kPlane;
       }
     }
-    // The seen-sample lookup is cheap, the carving terms are not (every view, every bone).
-    if (d <= 0 && (hull || free_space || tube) && !(seen && seen->Any(p))) {
-      const double h = hull ? hull->SignedDistance(p) - hull_margin : mesh_internal::kNotCarved;
-      const double f = free_space ? free_space->SignedDistance(p) : mesh_internal::kNotCarved;
-      const double u = tube ? tube->SignedDistance(p) : mesh_internal::kNotCarved;
+    // The seen-sample lookups are cheap, the carving terms are not (every view, every bone).
+    if (d <= 0 && (hull || free_space || tube)) {
+      // seen_by_tube holds a subset of seen's samples.
+      const bool near_tube_sample = seen_by_tube ? seen_by_tube->Any(p) : seen && seen->Any(p);
+      const bool near_sample = near_tube_sample || (seen_by_tube && seen->Any(p));
+      const double h =
+          hull && !near_sample ? hull->SignedDistance(p) - hull_margin : mesh_internal::kNotCarved;
+      const double f =
+          free_space && !near_sample ? free_space->SignedDistance(p) : mesh_internal::kNotCarved;
+      const double u =
+          tube && !near_tube_sample ? tube->SignedDistance(p) : mesh_internal::kNotCarved;
       const double carve = std::max({h, f, u});
       if (carve > d) {
         d = carve;
@@ -601,6 +612,15 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
     seen.emplace(samples.points, 2 * spacing);
     bound.seen = &*seen;
   }
+  std::vector<Eigen::Vector3d> tube_samples;
+  std::optional<NearSamples> seen_by_tube;
+  if (bound.tube) {
+    for (const Eigen::Vector3d& p : samples.points)
+      if (bound.tube->SignedDistance(p) <= 0) tube_samples.push_back(p);
+    summary.tube_outside_samples = samples.points.size() - tube_samples.size();
+    seen_by_tube.emplace(tube_samples, 2 * spacing);
+    bound.seen_by_tube = &*seen_by_tube;
+  }
   for (const auto& p : samples.points) bound.box.extend(p);
   bound.box.min().array() -= 10 * spacing;
   bound.box.max().array() += 10 * spacing;
@@ -641,14 +661,15 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   spdlog::info(
       "mesh: {} on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
       "{} inside the surface carved by masks, {} by the free space of {} depth maps, {} by {} "
-      "finger tubes ({:.1f} s); {} inside component(s), {} cavities filled, {} handle(s) cut ({} "
+      "finger tubes ({} samples outside them) ({:.1f} s); {} inside component(s), {} cavities "
+      "filled, {} handle(s) cut ({} "
       "voxels, {:.1f} s) -> {} faces",
       summary.method, summary.surface_samples, summary.cap_points, summary.carved_samples,
       summary.carve_views, summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
       summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,
-      summary.tube_bones_used, summary.seconds_surface, summary.raw_components,
-      summary.cavities_filled, summary.handles_cut, summary.cut_voxels, summary.seconds_topology,
-      summary.raw_faces);
+      summary.tube_bones_used, summary.tube_outside_samples, summary.seconds_surface,
+      summary.raw_components, summary.cavities_filled, summary.handles_cut, summary.cut_voxels,
+      summary.seconds_topology, summary.raw_faces);
   MeshStats stats = AnalyseMesh(mesh);
   if (!stats.watertight) {
     // Marching cubes closes the surface by construction: a safety net only.
@@ -728,6 +749,7 @@ nlohmann::json ToJson(const MeshSummary& s) {
           {"mask_carved_points", s.mask_carved_points},
           {"freespace_carved_points", s.freespace_carved_points},
           {"tube_carved_points", s.tube_carved_points},
+          {"tube_outside_samples", s.tube_outside_samples},
           {"tube_bones_used", s.tube_bones_used},
           {"tube_bones", TubeBonesJson(s.tube_bones)},
           {"visibility_lines", s.visibility_lines},

@@ -42,9 +42,10 @@
 //     (tube_prior, with joints) outside a finger's tube (mesh/tube_prior.h: per finger bone a
 //     circle fitted to the samples around the bone's axis, the axis direction from the joints;
 //     carved beyond the fitted radius + tube_margin_mm, in the bone's slab, where that finger is
-//     the nearest part of the hand). The masks carve the unseen palm's bulge; the free space the
+//     the nearest part of the hand; only samples within their tube's radius + margin keep the
+//     tube from carving near them). The masks carve the unseen palm's bulge; the free space the
 //     webs between the fingers that the cameras saw the table through; the tubes the curtain
-//     under the fingers that no camera saw;
+//     under the fingers that no camera saw, and the gaps between fingers that MVS bridged;
 //  6. topology on the grid (mesh/grid_topology.h): the largest inside component only, cavities
 //     filled, then the inside grown from its deepest voxel by simple voxels only, deepest first:
 //     what the growth cannot add without closing a loop is set outside, so every handle is cut
@@ -244,6 +245,7 @@ struct MeshSummary {
   size_t mask_carved_points = 0;    // grid points inside the surface set outside by the masks
   size_t freespace_carved_points = 0;  // ... by the free space (the larger of the two decides)
   size_t tube_carved_points = 0;       // ... by the finger tube prior
+  size_t tube_outside_samples = 0;     // samples beyond their tube's radius + margin (no shield)
   // Per finger bone tried by the tube prior: the fit, and why it was skipped (empty: used).
   struct TubeBone {
     std::string name;
