@@ -245,9 +245,9 @@ struct HandBound {
     }
     // The seen-sample lookups are cheap, the carving terms are not (every view, every bone).
     if (d <= 0 && (hull || free_space || tube)) {
+      const bool near_sample = seen && seen->Any(p);
       // seen_by_tube holds a subset of seen's samples.
-      const bool near_tube_sample = seen_by_tube ? seen_by_tube->Any(p) : seen && seen->Any(p);
-      const bool near_sample = near_tube_sample || (seen_by_tube && seen->Any(p));
+      const bool near_tube_sample = near_sample && (!seen_by_tube || seen_by_tube->Any(p));
       const double h =
           hull && !near_sample ? hull->SignedDistance(p) - hull_margin : mesh_internal::kNotCarved;
       const double f =
@@ -661,9 +661,8 @@ TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options
   spdlog::info(
       "mesh: {} on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
       "{} inside the surface carved by masks, {} by the free space of {} depth maps, {} by {} "
-      "finger tubes ({} samples outside them) ({:.1f} s); {} inside component(s), {} cavities "
-      "filled, {} handle(s) cut ({} "
-      "voxels, {:.1f} s) -> {} faces",
+      "finger tubes, {} samples outside them ({:.1f} s); {} inside component(s), {} cavities "
+      "filled, {} handle(s) cut ({} voxels, {:.1f} s) -> {} faces",
       summary.method, summary.surface_samples, summary.cap_points, summary.carved_samples,
       summary.carve_views, summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
       summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,

@@ -152,20 +152,21 @@ TEST(TubePrior, SkipsBonesItCannotFit) {
   EXPECT_EQ(plane.num_used(), 0);
 }
 
-// Two fingers (capsules of radius 8 mm along y, 5 mm apart) lying on the table z = 0, joined to a
+// Two fingers (capsules of radius 8 mm along y, `gap` apart) lying on the table z = 0, joined to a
 // palm (a rounded slab 44 x 44 x 20 mm at their proximal end); the cameras see what faces up and
 // the sides down to 1.6 mm below the fingers' axes (n.z >= -0.2), never the undersides.
 struct TwoFingers {
-  static constexpr double kGap = 0.005;
-  static constexpr double kX = kR + kGap / 2;  // finger axes at x = -+kX
+  double gap = 0.005;
+  double X() const { return kR + gap / 2; }  // finger axes at x = -+X()
   static double Segment(const Eigen::Vector3d& p, const Eigen::Vector3d& a,
                         const Eigen::Vector3d& b) {
     const double t = std::clamp((p - a).dot(b - a) / (b - a).squaredNorm(), 0.0, 1.0);
     return (p - (a + t * (b - a))).norm();
   }
-  static double Distance(const Eigen::Vector3d& p) {
-    double d = Segment(p, {-kX, -kHalf, kR}, {-kX, kHalf, kR});
-    d = std::min(d, Segment(p, {kX, -kHalf, kR}, {kX, kHalf, kR}));
+  double Distance(const Eigen::Vector3d& p) const {
+    const double x = X();
+    double d = Segment(p, {-x, -kHalf, kR}, {-x, kHalf, kR});
+    d = std::min(d, Segment(p, {x, -kHalf, kR}, {x, kHalf, kR}));
     d -= kR;
     const Eigen::Vector3d q =
         (p - Eigen::Vector3d(0, -0.052, 0.010)).cwiseAbs() - Eigen::Vector3d(0.014, 0.014, 0.002);
@@ -175,17 +176,18 @@ struct TwoFingers {
 };
 
 struct TwoFingerCase {
+  TwoFingers shape;
   TriangleMesh gt;
   PointCloud points;
   std::vector<std::optional<Eigen::Vector3d>> joints;
 };
 
-TwoFingerCase MakeTwoFingers() {
+TwoFingerCase MakeTwoFingers(double gap = 0.005) {
   TwoFingerCase c;
+  c.shape.gap = gap;
   const Eigen::AlignedBox3d box(Eigen::Vector3d(-0.03, -0.08, -0.001),
                                 Eigen::Vector3d(0.03, 0.05, 0.025));
-  c.gt =
-      MarchingCubes([](const Eigen::Vector3d& p) { return TwoFingers::Distance(p); }, box, 0.0005);
+  c.gt = MarchingCubes([&](const Eigen::Vector3d& p) { return c.shape.Distance(p); }, box, 0.0005);
   std::mt19937 rng(5);
   std::normal_distribution<double> noise(0, 0.0002);
   const SurfaceSamples samples = SampleSurface(c.gt.vertices, c.gt.faces, 60000, 9);
@@ -208,7 +210,7 @@ TwoFingerCase MakeTwoFingers() {
   for (int digit : {1, 2})
     for (int k = 0; k < 4; ++k)
       c.joints[DigitJoint(digit, k)] =
-          Eigen::Vector3d((digit == 1 ? -1 : 1) * TwoFingers::kX, y[k], kR) + off;
+          Eigen::Vector3d((digit == 1 ? -1 : 1) * c.shape.X(), y[k], kR) + off;
   return c;
 }
 
@@ -219,7 +221,8 @@ struct CurtainResult {
   double volume_ml = 0;
 };
 
-CurtainResult Measure(const TriangleMesh& mesh, const MeshSummary& summary) {
+CurtainResult Measure(const TwoFingers& shape, const TriangleMesh& mesh,
+                      const MeshSummary& summary) {
   CurtainResult r;
   const RayCaster caster(mesh.vertices, mesh.faces);
   // Probes on a 1 mm lattice 2.5-6 mm outside the fingers and below their axes, along them
@@ -228,7 +231,7 @@ CurtainResult Measure(const TriangleMesh& mesh, const MeshSummary& summary) {
   for (double x = -0.0245; x <= 0.025; x += 0.001)
     for (double y = -0.015; y <= 0.025; y += 0.001)
       for (double z = 0.0005; z < kR; z += 0.001) {
-        const double d = TwoFingers::Distance({x, y, z});
+        const double d = shape.Distance({x, y, z});
         if (d < 0.0025 || d > 0.006) continue;
         ++r.crevice_probes;
         r.crevice_inside += Inside(caster, {x, y, z});
@@ -237,7 +240,7 @@ CurtainResult Measure(const TriangleMesh& mesh, const MeshSummary& summary) {
   size_t n = 0;
   for (const auto& p : s.points) {
     if (p.y() < -kHalf + 0.015 || p.y() > kHalf - 0.002) continue;  // the palm's, fingertips
-    const double d = std::abs(TwoFingers::Distance(p)) * 1e3;
+    const double d = std::abs(shape.Distance(p)) * 1e3;
     r.max_mm = std::max(r.max_mm, d);
     r.mean_mm += d;
     ++n;
@@ -260,7 +263,7 @@ TEST(ReconstructHandMesh, TubePriorOpensTheCrevicesUnderTheFingers) {
   const TriangleMesh without = ReconstructHandMesh(input, options, &plain);
   options.tube_prior = true;
   const TriangleMesh with = ReconstructHandMesh(input, options, &tubed);
-  const CurtainResult a = Measure(without, plain), b = Measure(with, tubed);
+  const CurtainResult a = Measure(c.shape, without, plain), b = Measure(c.shape, with, tubed);
   const double truth_ml = AnalyseMesh(c.gt).volume * 1e6;
   std::printf(
       "%zu points; without the tube prior: %d/%d crevice probes inside, along the fingers mean "
@@ -285,6 +288,66 @@ TEST(ReconstructHandMesh, TubePriorOpensTheCrevicesUnderTheFingers) {
   EXPECT_TRUE(tubed.final.watertight);
   EXPECT_EQ(tubed.final.components, 1);
   EXPECT_EQ(tubed.final.genus, 0);
+}
+
+// Two fingers 6 mm apart (the index and middle fingers near their base in the bench's captures:
+// 4.4-6 mm), where the depth maps bled into the gap: samples 1.8-2.2 mm off each finger's side
+// (along 36 mm of the gap, 6 mm high), their normals facing the gap (bench spread50: 2.5 % of the
+// samples lie beyond their tube's radius + margin; those near the index-middle gap 1.4-2.4 mm off
+// the GT surface). They lie within two spacings of the gap's midline, so that they kept the tube
+// from carving it and Poisson bridged the fingers. Samples outside their tube's radius + margin do
+// not hold the tube back: the midline is (almost everywhere) outside the mesh.
+TEST(ReconstructHandMesh, SamplesBleedingIntoTheGapDoNotJoinTheFingers) {
+  TwoFingerCase c = MakeTwoFingers(0.006);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uniform(0, 1);
+  std::normal_distribution<double> noise(0, 0.0002);
+  const double side = c.shape.gap / 2;  // the fingers' sides facing the gap at x = -+side
+  int bled = 0;
+  for (double y = -0.012; y <= 0.024; y += 0.0005)             // along the gap
+    for (double z = kR - 0.001; z <= kR + 0.001; z += 0.0005)  // the axes' height +- 1 mm
+      for (int s : {-1, 1}) {
+        if (uniform(rng) < 0.5) continue;  // half of the depth maps' pixels there bled
+        const double off = 0.0020 + 0.0004 * uniform(rng);
+        const Eigen::Vector3d p(s * (side - off), y, z);
+        const Eigen::Vector3d n = Eigen::Vector3d::UnitZ();  // toward the cameras above
+        c.points.positions.push_back((p + noise(rng) * n).cast<float>());
+        c.points.normals.push_back(n.cast<float>());
+        ++bled;
+      }
+  const std::vector<std::vector<uint32_t>> no_visibility;
+  const std::vector<Eigen::Vector3d> no_centres;
+  const CutPlane table{Eigen::Vector3d::UnitZ(), 0};
+  MeshInput input{c.points, no_visibility, no_centres, std::nullopt, 1, {table}};
+  input.joints = c.joints;
+  MeshSummary s;
+  const TriangleMesh mesh = ReconstructHandMesh(input, MeshOptions{}, &s);
+  // Probes on the gap's midline x = 0, along the fingers (distal of the palm's reach) and at the
+  // axes' height +- 3 mm: 3 mm from either finger, outside the truth.
+  const RayCaster caster(mesh.vertices, mesh.faces);
+  int probes = 0, joined = 0;
+  for (double y = -0.005; y <= 0.024; y += 0.001)
+    for (double z = kR - 0.003; z <= kR + 0.003; z += 0.001) {
+      EXPECT_GT(c.shape.Distance({0, y, z}), 0.0029);
+      ++probes;
+      joined += Inside(caster, {0, y, z});
+    }
+  const CurtainResult r = Measure(c.shape, mesh, s);
+  std::printf(
+      "%zu points (%d bled into the gap), %zu samples outside their tube; midline probes inside "
+      "the mesh: %d of %d; along the fingers mean %.2f max %.2f mm; %zu grid points carved by "
+      "the tubes, genus %d\n",
+      c.points.size(), bled, s.tube_outside_samples, joined, probes, r.mean_mm, r.max_mm,
+      s.tube_carved_points, s.final.genus);
+  EXPECT_EQ(s.tube_bones_used, 6);
+  EXPECT_GT(s.tube_outside_samples, 100u);
+  // Measured: 65 of 174 probes inside when every sample held the tube back, 7 with this rule (the
+  // bled samples that the circle fits take in, within the fitted radius + margin, still do).
+  EXPECT_LT(joined, probes / 10);
+  EXPECT_LT(r.mean_mm, 1);
+  EXPECT_TRUE(s.final.watertight);
+  EXPECT_EQ(s.final.components, 1);
+  EXPECT_EQ(s.final.genus, 0);
 }
 
 }  // namespace
