@@ -214,6 +214,17 @@ TwoFingerCase MakeTwoFingers(double gap = 0.005) {
   return c;
 }
 
+// The mesh input of a two-finger case: its points and joints on the table z = 0, no cameras.
+MeshInput TwoFingerInput(const TwoFingerCase& c) {
+  static const std::vector<std::vector<uint32_t>> kNoVisibility;
+  static const std::vector<Eigen::Vector3d> kNoCentres;
+  MeshInput input{c.points,   kNoVisibility,
+                  kNoCentres, std::nullopt,
+                  1,          {CutPlane{Eigen::Vector3d::UnitZ(), 0}}};
+  input.joints = c.joints;
+  return input;
+}
+
 struct CurtainResult {
   int crevice_inside = 0, crevice_probes = 0;  // probes in the crevices under the fingers, mm^3
   double max_mm = 0;   // largest distance to the truth along the fingers (distal of the palm)
@@ -252,11 +263,7 @@ CurtainResult Measure(const TwoFingers& shape, const TriangleMesh& mesh,
 
 TEST(ReconstructHandMesh, TubePriorOpensTheCrevicesUnderTheFingers) {
   const TwoFingerCase c = MakeTwoFingers();
-  const std::vector<std::vector<uint32_t>> no_visibility;
-  const std::vector<Eigen::Vector3d> no_centres;
-  const CutPlane table{Eigen::Vector3d::UnitZ(), 0};
-  MeshInput input{c.points, no_visibility, no_centres, std::nullopt, 1, {table}};
-  input.joints = c.joints;
+  MeshInput input = TwoFingerInput(c);
   MeshOptions options;
   options.tube_prior = false;
   MeshSummary plain, tubed;
@@ -315,11 +322,7 @@ TEST(ReconstructHandMesh, SamplesBleedingIntoTheGapDoNotJoinTheFingers) {
         c.points.normals.push_back(n.cast<float>());
         ++bled;
       }
-  const std::vector<std::vector<uint32_t>> no_visibility;
-  const std::vector<Eigen::Vector3d> no_centres;
-  const CutPlane table{Eigen::Vector3d::UnitZ(), 0};
-  MeshInput input{c.points, no_visibility, no_centres, std::nullopt, 1, {table}};
-  input.joints = c.joints;
+  MeshInput input = TwoFingerInput(c);
   MeshSummary s;
   const TriangleMesh mesh = ReconstructHandMesh(input, MeshOptions{}, &s);
   // Probes on the gap's midline x = 0, along the fingers (distal of the palm's reach) and at the
