@@ -343,14 +343,14 @@ TEST(HandMasker, ColourFindsTheLowerSidesThatHaveNoDepth) {
       if (s.cloud.HasColors()) seen.colors.push_back(s.cloud.colors[i]);
       seen_visibility.push_back(s.visibility[i]);
     }
-  SegmentOptions band_only;
-  band_only.grabcut_unseen_band_px = 0;
+  SegmentOptions unseen_band;  // the default is the band alone (segment.h says why)
+  unseen_band.grabcut_unseen_band_px = 10;
   const SegmentResult r =
       SegmentHandPoints({seen, seen_visibility, views, Joints(s), 1}, SegmentOptions());
-  const HandMasker standard(r.hand_points, r.planes, SegmentOptions(), 1);
-  const HandMasker narrow(r.hand_points, r.planes, band_only, 1);
+  const HandMasker narrow(r.hand_points, r.planes, SegmentOptions(), 1);
+  const HandMasker wide(r.hand_points, r.planes, unseen_band, 1);
   const RayCaster caster = SceneCaster(s);
-  std::vector<double> iou_narrow, iou_standard;
+  std::vector<double> iou_narrow, iou_wide;
   for (size_t v = 0; v < views.size(); v += 4) {
     const FloatMap exact = RenderDepth(caster, s.cameras[v]);
     const cv::Mat gt = GtMaskDistalToCut(views[v], exact, *r.wrist_cut);
@@ -362,23 +362,23 @@ TEST(HandMasker, ColourFindsTheLowerSidesThatHaveNoDepth) {
     const cv::Mat image = SampleImage(views[v]);
     const std::vector<Eigen::Vector2d> kps = ProjectedJoints(s, views[v]);
     iou_narrow.push_back(IoU(narrow.Mask(views[v], image, depth, kps).mask, gt));
-    iou_standard.push_back(IoU(standard.Mask(views[v], image, depth, kps).mask, gt));
+    iou_wide.push_back(IoU(wide.Mask(views[v], image, depth, kps).mask, gt));
     std::printf("%s: IoU band only %.4f, with the unseen band %.4f\n", views[v].name.c_str(),
-                iou_narrow.back(), iou_standard.back());
+                iou_narrow.back(), iou_wide.back());
   }
   const auto mean = [](const std::vector<double>& x) {
     return std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
   };
   const double worst_narrow = *std::min_element(iou_narrow.begin(), iou_narrow.end());
-  const double worst_standard = *std::min_element(iou_standard.begin(), iou_standard.end());
+  const double worst_wide = *std::min_element(iou_wide.begin(), iou_wide.end());
   std::printf("IoU mean / worst: band only %.4f / %.4f, with the unseen band %.4f / %.4f\n",
-              mean(iou_narrow), worst_narrow, mean(iou_standard), worst_standard);
+              mean(iou_narrow), worst_narrow, mean(iou_wide), worst_wide);
   // Measured: band only 0.9547 / 0.9369, with the unseen band 0.9641 / 0.9594. The side views
   // gain (view_000 0.942 -> 0.971), the views from above lose nothing: where the depth shows the
   // table, the border stays.
-  EXPECT_GT(mean(iou_standard), mean(iou_narrow) + 0.005);
-  EXPECT_GT(worst_standard, worst_narrow + 0.01);
-  for (size_t k = 0; k < iou_narrow.size(); ++k) EXPECT_GT(iou_standard[k], iou_narrow[k] - 0.002);
+  EXPECT_GT(mean(iou_wide), mean(iou_narrow) + 0.005);
+  EXPECT_GT(worst_wide, worst_narrow + 0.01);
+  for (size_t k = 0; k < iou_narrow.size(); ++k) EXPECT_GT(iou_wide[k], iou_narrow[k] - 0.002);
 }
 
 // GrabCut's k-means draws from OpenCV's per-thread RNG: a view's mask must not depend on which

@@ -105,10 +105,12 @@ struct SegmentOptions {
   int grabcut_band_px = 3;  // GrabCut decides only within this band around the border
   // ... and also, out to this distance, where the depth map has no value: a finger's lower side,
   // seen at a grazing angle, often has no depth, and there only the colour can tell skin from
-  // table; where the depth shows the table, the border stays. Measured on the synthetic captures
-  // (MVS depth), mask IoU median 0 -> 10 px: spread25 0.941 -> 0.956, spread50 0.961 -> 0.961,
-  // spread100 0.957 -> 0.956, curl50 0.951 -> 0.965 (16 px: spread25 0.959). 0: the band alone.
-  int grabcut_unseen_band_px = 10;
+  // table; where the depth shows the table, the border stays. Off by default: on the synthetic
+  // captures 10 px lifts the mask IoU median (spread25 0.941 -> 0.956, curl50 0.951 -> 0.965,
+  // spread50/100 unchanged) but the wider masks carve the mesh less (mean +0.02 to +0.22 mm on
+  // three of four captures, spread100 middle-ring separation 0.907 -> 0.86: GrabCut also grows
+  // into the shadowed gaps between fingers, which have no depth either).
+  int grabcut_unseen_band_px = 0;
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
