@@ -20,7 +20,7 @@ undistort:
 mvs:
   max_image_size: 1600      # longest side processed, px
   num_source_views: 5       # source views per reference view
-  num_best_views: 3         # multi-view cost over the best K sources
+  num_best_views: 2         # multi-view cost over the best K sources
   roi: hand                 # only around the 2D hand keypoints (full: the whole image)
 mesh:
   tube_prior: true          # fingers as fitted tubes bound the unseen space under them (see mesh.h)

@@ -70,7 +70,13 @@ struct MvsOptions {
   int num_geom_iterations = 2;    // sweeps of the geometric-consistency pass (0: its filter only)
   int num_scales = 2;             // coarse-to-fine levels, each half the size of the next
   int num_source_views = 5;       // source views selected per reference view
-  int num_best_views = 3;         // multi-view cost = mean of the best K source costs
+  // Multi-view cost = mean of the best K source costs. A finger's side is often seen well by only
+  // two of the sources (the finger itself or its neighbour hides it from the others, or shows it
+  // at a grazing angle), and a third cost then pulls its depth off. Measured, 3 -> 2: hand pixels
+  // within 1 mm spread25 0.844 -> 0.863, spread50 0.804 -> 0.803, curl50 0.868 -> 0.870; fused
+  // points > 2 mm off 6.1 / 3.7 / 0.9 % -> 4.1 / 3.5 / 0.7 %; mesh mean 1.45 -> 1.35 mm on
+  // spread25.
+  int num_best_views = 2;
   double min_triangulation_angle_deg = 2;   // sources whose median angle is smaller are dropped
   double max_triangulation_angle_deg = 60;  // ... and larger
   // Bilateral weight: grey difference scale (grey in [0, 1]). Beside a finger the window holds
