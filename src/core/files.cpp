@@ -38,21 +38,25 @@ void WriteFileAtomic(const std::filesystem::path& path,
   std::filesystem::rename(tmp, path);
 }
 
-std::string ReadFile(const std::filesystem::path& path) {
+std::ifstream OpenBinary(const std::filesystem::path& path, std::streamoff* size) {
   std::ifstream in(path, std::ios::binary | std::ios::ate);
   if (!in) throw Error("cannot read " + path.string(), "the file is missing or unreadable");
-  const std::streamoff size = in.tellg();
-  if (size < 0) {  // not a regular file (a pipe): read it as a stream
-    in.clear();
-    in.seekg(0);
+  *size = in.tellg();
+  in.clear();
+  in.seekg(0);
+  return in;
+}
+
+std::string ReadFile(const std::filesystem::path& path) {
+  std::streamoff size = 0;
+  std::ifstream in = OpenBinary(path, &size);
+  if (size < 0) {  // not a regular file: read it as a stream
     std::ostringstream ss;
     ss << in.rdbuf();
     return ss.str();
   }
-  // One read into a buffer of the file's size: a string stream copies a 23 MB normal map
-  // through its growing buffer several times (0.16 s against 0.01 s).
+  // One read into a buffer of the file's size (a string stream grows its buffer by copying).
   std::string bytes(static_cast<size_t>(size), '\0');
-  in.seekg(0);
   if (!in.read(bytes.data(), size))
     throw Error("cannot read " + path.string(), "the file ended early or could not be read");
   return bytes;

@@ -4,7 +4,6 @@
 #include <bit>
 #include <charconv>
 #include <cstring>
-#include <fstream>
 #include <string>
 #include <system_error>
 
@@ -71,12 +70,10 @@ float FloatMap::at(int row, int col, int ch) const {
 FloatMap ReadColmapMap(const std::filesystem::path& path) {
   // The header, then the values straight into the map (one buffer: a 23 MB normal map read
   // through a string first took twice the time, most of it faulting in fresh pages).
-  std::ifstream in(path, std::ios::binary | std::ios::ate);
-  if (!in) throw Error("cannot read " + path.string(), "the file is missing or unreadable");
-  const std::streamoff size = in.tellg();
+  std::streamoff size = 0;
+  std::ifstream in = OpenBinary(path, &size);
   std::string header(static_cast<size_t>(std::clamp<std::streamoff>(size, 0, kMaxHeaderLength + 1)),
                      '\0');
-  in.seekg(0);
   if (size < 0 || !in.read(header.data(), static_cast<std::streamsize>(header.size())))
     ThrowBadMap(path, "the file could not be read");
   int dims[3];

@@ -176,8 +176,8 @@ HandMask HandMasker::Mask(const SegmentView& view, const cv::Mat& image, const F
       // nothing, GrabCut may grow the hand further.
       cv::Mat wide;
       cv::dilate(mask, wide, Disc(o.grabcut_unseen_band_px));
-      const cv::Mat no_depth(h, w, CV_32FC1, const_cast<float*>(depth.data.data()));
-      outer |= wide & (no_depth <= 0);
+      const cv::Mat depth_px(h, w, CV_32FC1, const_cast<float*>(depth.data.data()));
+      outer |= wide & (depth_px <= 0);
     }
     cv::Rect roi = cv::boundingRect(outer);
     const int pad = 4 * o.grabcut_band_px;
