@@ -111,9 +111,10 @@ class MeshProbe {
 struct CentringParams {
   int directions = 12;
   int iterations = 3;
-  double max_dist = 0;   // chord search range, world units
-  double tolerance = 0;  // stop when the step is smaller, world units
+  double max_dist = 0;          // chord search range, world units
+  double tolerance = 0;         // stop when the step is smaller, world units
   double max_finger_width = 0;  // a wider chord across a finger spans a neighbour too
+  double min_finger_width = 0;  // a narrower one cuts a sliver of the mesh
 };
 
 constexpr double kCosThicknessCone = 0.8;  // ~37 degrees around the dorsal direction
@@ -182,7 +183,9 @@ std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, 
   const Eigen::Vector3d lateral = axis.cross(dorsal).normalized();
   for (int it = 0; it < params.iterations; ++it) {
     const MeshProbe::Chord across = probe.ChordAlong(p, lateral, params.max_dist);
-    if (!across.valid || across.length > params.max_finger_width) return std::nullopt;
+    if (!across.valid || across.length > params.max_finger_width ||
+        across.length < params.min_finger_width)
+      return std::nullopt;
     p += across.mid * lateral;
     const RayHit back = probe.First(p, dorsal, 0, params.max_dist);
     if (!back.hit() || back.normal.cast<double>().dot(dorsal) <= 0) return std::nullopt;
@@ -191,6 +194,35 @@ std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, 
     if (std::abs(across.mid) + std::abs(step_dorsal) < params.tolerance) break;
   }
   return p;
+}
+
+// Why a tip fitted to the surface (`fitted`, where the ray from the distal segment along `dir`
+// leaves the mesh) is not trusted, or "" when it is. A fingertip that touches the palm or another
+// finger continues into it in the mesh, so the ray leaves far beyond the detected tip `t0`, or
+// through the side of the finger it touches. A fingertip the mesh lacks (curled under the hand,
+// unseen) ends the ray short of the detected tip: the detector sees the end of the fingertip, so
+// a fitted tip nearer the DIP than the detected one by more than the detector's along-finger
+// uncertainty (`max_shortfall`) is not the fingertip's end. (Detected tips fall short of the end,
+// rarely beyond it: on the bench's spread25 the fitted tips lie 1-8 mm beyond them.) Lengths in
+// world units; `mm` world units per hand mm.
+std::string WhyTipFitIsRefused(const RayHit& hit, const Eigen::Vector3d& dir,
+                               const Eigen::Vector3d& fitted, const Eigen::Vector3d& t0,
+                               const Eigen::Vector3d& dip, double max_shift, double max_shortfall,
+                               double mm) {
+  constexpr double kCosFingertipEnd = 0.5;  // the end of a fingertip faces along its bone
+  if (!hit.hit() || hit.normal.cast<double>().dot(dir) <= 0)
+    return "no fingertip surface found beyond the distal joint";
+  if (hit.normal.cast<double>().dot(dir) < kCosFingertipEnd)
+    return "the surface beyond the distal joint faces sideways (the fingertip touches a finger?)";
+  if ((fitted - t0).norm() > max_shift)
+    return "no fingertip surface found near the detected tip (it touches the palm or a finger?)";
+  const double shortfall = (t0 - dip).norm() - (fitted - dip).norm();
+  if (shortfall > max_shortfall)
+    return fmt::format(
+        "the surface ends {:.1f} hand-mm short of the detected tip (is the fingertip missing "
+        "from the mesh?)",
+        shortfall / mm);
+  return "";
 }
 
 // Along each digit, the inner joints (finger PIP and DIP, thumb IP) where the detection and the
@@ -360,6 +392,9 @@ void SkeletonOptions::Describe(Fields& f) {
   f("max_finger_width_hand_mm", max_finger_width_hand_mm,
     "a chord across a finger wider than this spans a touching neighbour: the joint is not "
     "centred and stays where detected (warning); mm at a 185 mm hand");
+  f("min_finger_width_hand_mm", min_finger_width_hand_mm,
+    "a chord across a finger narrower than this cuts a sliver of the mesh: the joint is not "
+    "centred (warning); mm at a 185 mm hand");
   f("along_detection_sd_hand_mm", along_detection_sd_hand_mm,
     "uncertainty of a detected PIP/DIP/IP along its finger; mm at a 185 mm hand");
   f("along_proportion_sd_hand_mm", along_proportion_sd_hand_mm,
@@ -380,6 +415,8 @@ void SkeletonOptions::Check() const {
           "in [0, 10)");
   Require(min_confidence >= 0 && min_confidence <= 1, "skeleton.min_confidence", "in [0, 1]");
   Require(max_finger_width_hand_mm > 0, "skeleton.max_finger_width_hand_mm", "> 0");
+  Require(min_finger_width_hand_mm >= 0 && min_finger_width_hand_mm < max_finger_width_hand_mm,
+          "skeleton.min_finger_width_hand_mm", "in [0, max_finger_width_hand_mm)");
   Require(along_detection_sd_hand_mm > 0, "skeleton.along_detection_sd_hand_mm", "> 0");
   Require(along_proportion_sd_hand_mm >= 0, "skeleton.along_proportion_sd_hand_mm", ">= 0");
   Require(bone_ratio_tolerance > 0, "skeleton.bone_ratio_tolerance", "> 0");
@@ -459,6 +496,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
   params.max_dist = 70 * mm;
   params.tolerance = 0.01 * mm;
   params.max_finger_width = options.max_finger_width_hand_mm * mm;
+  params.min_finger_width = options.min_finger_width_hand_mm * mm;
   const double max_shift = options.max_centring_shift_hand_mm * mm;
 
   std::array<RigJointSource, kNumHandJoints> source;
@@ -525,17 +563,15 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     const RayHit hit = probe.First(m, dir, 0, params.max_dist);
     const Eigen::Vector3d fitted =
         m + std::max(0.0, hit.distance - options.tip_inset_hand_mm * mm) * dir;
-    // A fingertip that touches the palm or another finger continues into it in the mesh: the
-    // ray then leaves the surface far beyond the detected tip.
-    if (hit.hit() && hit.normal.cast<double>().dot(dir) > 0 && (fitted - t0).norm() <= max_shift) {
+    const std::string refused = WhyTipFitIsRefused(hit, dir, fitted, t0, a, max_shift,
+                                                   options.along_detection_sd_hand_mm * mm, mm);
+    if (refused.empty()) {
       centred[tip] = fitted;
       source[tip] = RigJointSource::kFitted;
     } else {
       centred[tip] = t0;
-      warnings.push_back(fmt::format(
-          "{} tip: no fingertip surface found {}; kept where detected", kDigitNames[digit],
-          hit.hit() ? "near the detected tip (it touches the palm or a finger?)"
-                    : "beyond the distal joint"));
+      warnings.push_back(
+          fmt::format("{} tip: {}; kept where detected", kDigitNames[digit], refused));
     }
   }
   for (int j = 0; j < kNumHandJoints; ++j)

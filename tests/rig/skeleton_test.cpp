@@ -147,6 +147,65 @@ TEST(BuildRigSkeleton, MissingJointsArePlacedByProportionsWithAWarning) {
     EXPECT_LT((s.position[RigJointFromDetected(d)] - gt.position[d]).norm(), 0.012) << d;
 }
 
+// The sample's GT mesh with the index fingertip cut off flat `keep` past the DIP (perpendicular
+// to the distal bone): what the mesh stage makes of a curled fingertip no camera saw.
+TriangleMesh WithoutIndexFingertip(const HandJoints3d& gt, double keep) {
+  TriangleMesh mesh = SampleMesh();
+  const Eigen::Vector3d dip = gt.position[7], tip = gt.position[8];
+  const Eigen::Vector3d axis = (tip - dip).normalized();
+  for (Eigen::Vector3f& v : mesh.vertices) {
+    const Eigen::Vector3d p = v.cast<double>() - dip;
+    const double along = p.dot(axis);
+    const double radial = (p - along * axis).norm();
+    if (along > keep && radial < 0.012)
+      v = (v.cast<double>() - (along - keep) * axis).cast<float>();
+  }
+  return mesh;
+}
+
+TEST(BuildRigSkeleton, AFingertipTheMeshLacksKeepsItsDetectedTip) {
+  const HandJoints3d gt = SampleJoints();
+  const Skeleton s = BuildRigSkeleton(gt, WithoutIndexFingertip(gt, 0.011), {});
+  const int tip = RigJointFromDetected(8);
+  const double error = (s.position[tip] - gt.position[8]).norm();
+  std::printf("index tip with the fingertip cut off 11 mm past the DIP: %.2f mm from GT\n",
+              1e3 * error);
+  // Fitted to the cut, the tip would sit 10 mm past the DIP, 8 mm short of the detected tip.
+  EXPECT_LT(error, 0.0015);
+  EXPECT_EQ(s.source[tip], RigJointSource::kDetected);
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+    return w.rfind("index tip: the surface ends ", 0) == 0;
+  }));
+  // The other tips are still fitted.
+  for (int d : {4, 12, 16, 20})
+    EXPECT_EQ(s.source[RigJointFromDetected(d)], RigJointSource::kFitted) << d;
+}
+
+TEST(BuildRigSkeleton, AJointOnASliverOfMeshIsNotCentred) {
+  // The index finger squeezed to 0.3 of its width (16 -> 5 mm) for 8 mm either side of its DIP:
+  // a chord that narrow is not a finger's cross-section (the mesh of a curled fingertip that
+  // no camera saw, partly carved away).
+  const HandJoints3d gt = SampleJoints();
+  TriangleMesh mesh = SampleMesh();
+  const Eigen::Vector3d dip = gt.position[7];
+  for (Eigen::Vector3f& v : mesh.vertices) {
+    const Eigen::Vector3d p = v.cast<double>() - dip;
+    if (std::abs(p.y()) < 0.008 && std::hypot(p.x(), p.z()) < 0.010)
+      v.x() = static_cast<float>(dip.x() + 0.3 * p.x());
+  }
+  HandJoints3d joints = gt;
+  joints.position[7].x() += 0.002;
+  const int rig_dip = RigJointFromDetected(7);
+  const Skeleton s = BuildRigSkeleton(joints, mesh, {});
+  EXPECT_EQ(s.source[rig_dip], RigJointSource::kDetected);
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+    return w.rfind("joint index-finger-phalanx-distal could not be centred", 0) == 0;
+  }));
+  SkeletonOptions any_width;
+  any_width.min_finger_width_hand_mm = 0;
+  EXPECT_EQ(BuildRigSkeleton(joints, mesh, any_width).source[rig_dip], RigJointSource::kCentred);
+}
+
 TEST(BuildRigSkeleton, BadInputFailsClearly) {
   HandJoints3d joints = SampleJoints();
   joints.confidence[0] = 0;

@@ -113,10 +113,15 @@ struct SkeletonOptions {
   // Adult fingers are 16-23 mm wide at the PIP joint (0.09-0.12 of the hand length): a wider
   // chord across a finger spans a touching neighbour.
   double max_finger_width_hand_mm = 28;
+  // ... and at the DIP at least 13 mm (0.07): a much narrower chord cuts a sliver of the mesh (a
+  // curled fingertip no camera saw, partly carved away), not the finger's cross-section.
+  double min_finger_width_hand_mm = 10;
   // Inner joints of a digit (finger PIP, DIP; thumb IP) along the digit: the inverse-variance
   // mean of where they were detected and where the digit's proportions put them between its
   // centred base and fitted tip. The sds are of the position along the finger, hand mm.
-  double along_detection_sd_hand_mm = 5;     // MediaPipe's along-finger error (hand24: 3-8 mm)
+  // MediaPipe's along-finger error (hand24: 3-8 mm); a tip fitted to the mesh may end at most
+  // this short of the detected tip.
+  double along_detection_sd_hand_mm = 5;
   double along_proportion_sd_hand_mm = 2.5;  // between adults (Buchholz 1992 ratio sds); 0: off
   double bone_ratio_tolerance = 0.35;  // |bone / expected - 1| above this warns (Buchholz 1992)
   double max_outside_fraction = 0.1;   // a bone with more of its length outside the mesh warns
