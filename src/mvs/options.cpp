@@ -18,6 +18,8 @@ void MvsOptions::Describe(Fields& f) {
     "sources with a smaller median triangulation angle are dropped");
   f("max_triangulation_angle_deg", max_triangulation_angle_deg,
     "sources with a larger median triangulation angle are dropped");
+  f("source_optimal_angle_deg", source_optimal_angle_deg,
+    "source selection: rays of two views count fully from this angle on, (angle / this)^2 below");
   f("ncc_sigma_colour", ncc_sigma_colour, "bilateral NCC weight: grey difference scale");
   f("depth_range_margin", depth_range_margin, "sparse depth percentiles 1..99 widened by this");
   f("geom_consistency", geom_consistency, "run the geometric-consistency pass");
@@ -67,6 +69,8 @@ void MvsOptions::Check() const {
   Require(max_triangulation_angle_deg > min_triangulation_angle_deg &&
               max_triangulation_angle_deg <= 180,
           "mvs.max_triangulation_angle_deg", "in (min_triangulation_angle_deg, 180]");
+  Require(source_optimal_angle_deg >= 0 && source_optimal_angle_deg < 90,
+          "mvs.source_optimal_angle_deg", "in [0, 90)");
   Require(ncc_sigma_colour > 0, "mvs.ncc_sigma_colour", "> 0");
   Require(depth_range_margin >= 0 && depth_range_margin < 1, "mvs.depth_range_margin", "in [0, 1)");
   Require(geom_consistency_weight >= 0, "mvs.geom_consistency_weight", ">= 0");

@@ -748,9 +748,10 @@ class MvsRun {
     stats.depth_max = st.range.max;
     const Level& l0 = ref.levels[0];
     st.roi = ScaleBox(view_roi, camera.width, camera.height, l0.width, l0.height);
-    for (const SourceView& s : SelectSourceViews(
-             scene_.sparse, view.image_id, options_.num_source_views + 4,
-             options_.min_triangulation_angle_deg, options_.max_triangulation_angle_deg)) {
+    const SourceSelection selection{
+        options_.num_source_views + 4, options_.min_triangulation_angle_deg,
+        options_.max_triangulation_angle_deg, options_.source_optimal_angle_deg};
+    for (const SourceView& s : SelectSourceViews(scene_.sparse, view.image_id, selection)) {
       const auto it = index_of_.find(s.image_id);
       if (it == index_of_.end() || !cache_.Available(it->second)) continue;
       if (static_cast<int>(st.sources.size()) >= options_.num_source_views) break;

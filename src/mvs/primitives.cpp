@@ -3,6 +3,7 @@
 #include <limits>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <unordered_map>
 
 #include "handrig/core/error.h"
@@ -91,42 +92,90 @@ std::vector<uint64_t> PointsOf(const Image& image) {
 
 }  // namespace
 
+namespace {
+
+// Goesele et al. (2007), "Multi-View Stereo for Community Photo Collections": a pair of rays
+// meeting at angle a constrains depth in proportion to a, so the pair counts min(1, (a / a_opt)^2).
+double AngleWeight(const Eigen::Vector3d& ray_a, const Eigen::Vector3d& ray_b, double optimal_rad) {
+  if (optimal_rad <= 0) return 1;
+  const double angle = std::acos(std::clamp(ray_a.dot(ray_b), -1.0, 1.0));
+  return std::min(1.0, std::pow(angle / optimal_rad, 2));
+}
+
+// One sighting of a shared point by a candidate source.
+struct Sighting {
+  size_t candidate;
+  Eigen::Vector3d ray;  // unit, camera centre -> point
+  double weight;        // product of the angle weights with the reference and chosen sources
+};
+
+}  // namespace
+
 std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref_image_id,
-                                          int max_views, double min_angle_deg,
-                                          double max_angle_deg) {
+                                          const SourceSelection& selection) {
   const auto ref_it = model.images.find(ref_image_id);
   HR_CHECK(ref_it != model.images.end(), "unknown reference image");
   const Eigen::Vector3d ref_centre = ref_it->second.CameraCenter();
-  std::unordered_map<uint32_t, std::vector<double>> angles;  // source id -> angles, degrees
+  const double optimal_rad = selection.optimal_angle_deg * std::numbers::pi / 180;
+  std::vector<uint32_t> candidate_ids;
+  std::unordered_map<uint32_t, size_t> candidate_of;
+  std::vector<std::vector<double>> angles;       // per candidate, degrees
+  std::vector<std::vector<Sighting>> sightings;  // per shared point
   for (uint64_t pid : PointsOf(ref_it->second)) {
     const auto p = model.points.find(pid);
     if (p == model.points.end()) continue;
     const Eigen::Vector3d ray_ref = (p->second.xyz - ref_centre).normalized();
-    std::vector<uint32_t> seen;
+    std::vector<Sighting> point;
     for (const TrackElement& t : p->second.track) {
       if (t.image_id == ref_image_id) continue;
-      if (std::find(seen.begin(), seen.end(), t.image_id) != seen.end()) continue;
-      seen.push_back(t.image_id);
       const auto s = model.images.find(t.image_id);
       if (s == model.images.end()) continue;
-      const Eigen::Vector3d ray_src = (p->second.xyz - s->second.CameraCenter()).normalized();
-      const double angle = std::acos(std::clamp(ray_ref.dot(ray_src), -1.0, 1.0));
-      angles[t.image_id].push_back(angle * 180 / std::numbers::pi);
+      auto [it, added] = candidate_of.try_emplace(t.image_id, candidate_ids.size());
+      if (added) {
+        candidate_ids.push_back(t.image_id);
+        angles.emplace_back();
+      }
+      const size_t c = it->second;
+      if (std::any_of(point.begin(), point.end(),
+                      [&](const Sighting& x) { return x.candidate == c; }))
+        continue;
+      const Eigen::Vector3d ray = (p->second.xyz - s->second.CameraCenter()).normalized();
+      angles[c].push_back(std::acos(std::clamp(ray_ref.dot(ray), -1.0, 1.0)) * 180 /
+                          std::numbers::pi);
+      point.push_back({c, ray, AngleWeight(ray_ref, ray, optimal_rad)});
     }
+    sightings.push_back(std::move(point));
   }
-  std::vector<std::pair<double, SourceView>> ranked;
-  for (auto& [id, a] : angles) {
-    SourceView v{id, static_cast<int>(a.size()), Median(a)};
-    if (v.median_angle_deg < min_angle_deg || v.median_angle_deg > max_angle_deg) continue;
-    ranked.push_back({v.shared_points * std::min(1.0, v.median_angle_deg / 10.0), v});
+  std::vector<SourceView> views(candidate_ids.size());
+  std::vector<bool> open(candidate_ids.size());
+  for (size_t c = 0; c < candidate_ids.size(); ++c) {
+    views[c] = {candidate_ids[c], static_cast<int>(angles[c].size()), Median(angles[c])};
+    open[c] = views[c].median_angle_deg >= selection.min_angle_deg &&
+              views[c].median_angle_deg <= selection.max_angle_deg;
   }
-  std::sort(ranked.begin(), ranked.end(), [](const auto& a, const auto& b) {
-    return a.first != b.first ? a.first > b.first : a.second.image_id < b.second.image_id;
-  });
+  // Greedy: each pick is the candidate whose rays add the most angle to the reference's and to
+  // those of the sources already picked, so the sources spread around the reference instead of
+  // bunching on its nearest neighbours.
   std::vector<SourceView> out;
-  for (const auto& [score, v] : ranked) {
-    if (static_cast<int>(out.size()) >= max_views) break;
-    out.push_back(v);
+  while (static_cast<int>(out.size()) < selection.max_views) {
+    std::vector<double> score(candidate_ids.size(), 0);
+    for (const auto& point : sightings)
+      for (const Sighting& s : point) score[s.candidate] += s.weight;
+    std::optional<size_t> best;
+    for (size_t c = 0; c < candidate_ids.size(); ++c)
+      if (open[c] && score[c] > 0 &&
+          (!best || score[c] > score[*best] ||
+           (score[c] == score[*best] && candidate_ids[c] < candidate_ids[*best])))
+        best = c;
+    if (!best) break;
+    open[*best] = false;
+    out.push_back(views[*best]);
+    for (auto& point : sightings) {
+      const auto chosen = std::find_if(point.begin(), point.end(),
+                                       [&](const Sighting& s) { return s.candidate == *best; });
+      if (chosen == point.end()) continue;
+      for (Sighting& s : point) s.weight *= AngleWeight(s.ray, chosen->ray, optimal_rad);
+    }
   }
   return out;
 }
@@ -338,8 +387,8 @@ cv::Mat SquareExtremum(const FloatMap& depth, int radius, bool nearest) {
       const float v = depth.data[depth.Index(r, c)];
       d.at<float>(r, c) = v > 0 ? v : (nearest ? std::numeric_limits<float>::infinity() : 0.0f);
     }
-  const cv::Mat kernel = cv::getStructuringElement(cv::MORPH_RECT,
-                                                   cv::Size(2 * radius + 1, 2 * radius + 1));
+  const cv::Mat kernel =
+      cv::getStructuringElement(cv::MORPH_RECT, cv::Size(2 * radius + 1, 2 * radius + 1));
   cv::Mat out;
   if (nearest)
     cv::erode(d, out, kernel, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT,

@@ -23,7 +23,7 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   options.max_cached_views = options.num_source_views;  // the reference and its sources must fit
   EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 29u);
+  EXPECT_EQ(FieldsOf(o2).size(), 30u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");
@@ -119,18 +119,57 @@ SparseModel AngleModel(const std::vector<std::pair<double, int>>& sources) {
 }
 
 TEST(SelectSourceViews, RanksBySharedPointsAndDropsTinyBaselines) {
-  // im2: 10°, 50 points; im3: 0.5°, 100 points (too small); im4: 20°, 30 points; im5: 5°, 80
-  // points (score 80 * 0.5 = 40 < 50).
+  // im2: 10°, 50 points (score 50); im3: 0.5°, 100 points (too small); im4: 20°, 30 points
+  // (30); im5: 5°, 80 points (80 * (5 / 10)^2 = 20).
   const SparseModel model = AngleModel({{10, 50}, {0.5, 100}, {20, 30}, {5, 80}});
-  const auto views = SelectSourceViews(model, 1, 8, 2, 60);
+  const auto views = SelectSourceViews(model, 1, {8, 2, 60, 10});
   ASSERT_EQ(views.size(), 3u);
   EXPECT_EQ(views[0].image_id, 2u);
   EXPECT_EQ(views[0].shared_points, 50);
   EXPECT_NEAR(views[0].median_angle_deg, 10, 0.2);
-  EXPECT_EQ(views[1].image_id, 5u);
-  EXPECT_EQ(views[2].image_id, 4u);
-  EXPECT_EQ(SelectSourceViews(model, 1, 1, 2, 60).size(), 1u);
-  EXPECT_EQ(SelectSourceViews(model, 1, 8, 2, 15).size(), 2u);  // 20° dropped
+  EXPECT_EQ(views[1].image_id, 4u);
+  EXPECT_EQ(views[2].image_id, 5u);
+  EXPECT_EQ(SelectSourceViews(model, 1, {1, 2, 60, 10}).size(), 1u);
+  EXPECT_EQ(SelectSourceViews(model, 1, {8, 2, 15, 10}).size(), 2u);  // 20° dropped
+  // Optimal angle 0: shared points alone rank (80 > 50 > 30).
+  const auto by_points = SelectSourceViews(model, 1, {8, 2, 60, 0});
+  ASSERT_EQ(by_points.size(), 3u);
+  EXPECT_EQ(by_points[0].image_id, 5u);
+}
+
+TEST(SelectSourceViews, SpreadsTheSourcesAroundTheReference) {
+  // Every view sees the same 100 points at z = 1; the reference is at x = 0. Sources at 10° and
+  // 9° to one side (x > 0) and 7° to the other (scores 100, 81, 49 with the reference alone):
+  // the second pick is the far side's, not the first pick's neighbour 1° away (its points now
+  // weigh 0.81 x (1 / 10)^2).
+  SparseModel model;
+  model.cameras[1] = Camera{1, CameraModel::kPinhole, 100, 100, {100, 100, 50, 50}};
+  const std::vector<std::pair<uint32_t, double>> centres = {{1, 0}, {2, 10}, {3, 9}, {4, -7}};
+  for (const auto& [id, deg] : centres) {
+    Image im;
+    im.id = id;
+    im.camera_id = 1;
+    im.name = "im" + std::to_string(id);
+    im.cam_from_world_translation = Eigen::Vector3d(-std::tan(deg * M_PI / 180), 0, 0);
+    model.images[id] = im;
+  }
+  for (uint64_t pid = 1; pid <= 100; ++pid) {
+    Point3D p;
+    p.id = pid;
+    p.xyz = Eigen::Vector3d(0.0001 * pid, 0, 1);
+    for (const auto& [id, deg] : centres) {
+      Image& image = model.images[id];
+      p.track.push_back({id, static_cast<uint32_t>(image.points2d.size())});
+      image.points2d.push_back({50, 50});
+      image.point3d_ids.push_back(pid);
+    }
+    model.points[pid] = p;
+  }
+  const auto views = SelectSourceViews(model, 1, {2, 2, 60, 10});
+  ASSERT_EQ(views.size(), 2u);
+  EXPECT_EQ(views[0].image_id, 2u);
+  EXPECT_EQ(views[1].image_id, 4u);  // the other side, not im3 beside im2
+  EXPECT_EQ(views[1].shared_points, 100);
 }
 
 TEST(ComputeDepthRange, PercentilesWithMargin) {

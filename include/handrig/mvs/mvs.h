@@ -79,6 +79,10 @@ struct MvsOptions {
   int num_best_views = 2;
   double min_triangulation_angle_deg = 2;   // sources whose median angle is smaller are dropped
   double max_triangulation_angle_deg = 60;  // ... and larger
+  // Source selection (patch_match.h, SelectSourceViews): a shared point's rays from two views
+  // count fully from this angle on, less below ((angle / this)^2), so that the sources are
+  // neither the reference's nearest neighbours nor each other's. 0: rank by shared points only.
+  double source_optimal_angle_deg = 10;
   // Bilateral weight: grey difference scale (grey in [0, 1]). Beside a finger the window holds
   // the table too, and NCC is variance-normalised, so a textured table outweighs faint skin
   // unless its samples' weights vanish: 0.03 (8 levels of 255) keeps the noise of a phone photo

@@ -43,12 +43,21 @@ struct SourceView {
   double median_angle_deg = 0;  // median triangulation angle of the shared points
 };
 
-// The source views of `ref_image_id`, best first: images sharing sparse points whose median
-// triangulation angle is in [min_angle_deg, max_angle_deg], ranked by the number of shared points
-// times min(1, median angle / 10°) (very small baselines rank lower), at most max_views.
+struct SourceSelection {
+  int max_views = 5;
+  double min_angle_deg = 2;   // candidates whose median triangulation angle is smaller are dropped
+  double max_angle_deg = 60;  // ... and larger
+  double optimal_angle_deg = 10;  // a pair of rays at this angle or more counts fully
+};
+
+// The source views of `ref_image_id`, best first, chosen greedily as in Goesele et al. (2007):
+// among the images that share sparse points with the reference and whose median triangulation
+// angle is in [min_angle_deg, max_angle_deg], each pick maximises the sum over its shared points
+// of the product of min(1, (angle / optimal_angle)^2) with the reference and with every source
+// picked before that sees the point. Small baselines, and sources beside one already picked,
+// count little. At most max_views.
 std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref_image_id,
-                                          int max_views, double min_angle_deg,
-                                          double max_angle_deg);
+                                          const SourceSelection& selection);
 
 struct DepthRange {
   double min = 0, max = 0;  // z-depth, model units
