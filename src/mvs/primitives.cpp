@@ -90,10 +90,6 @@ std::vector<uint64_t> PointsOf(const Image& image) {
   return ids;
 }
 
-}  // namespace
-
-namespace {
-
 // Goesele et al. (2007), "Multi-View Stereo for Community Photo Collections": a pair of rays
 // meeting at angle a constrains depth in proportion to a, so the pair counts min(1, (a / a_opt)^2).
 double AngleWeight(const Eigen::Vector3d& ray_a, const Eigen::Vector3d& ray_b, double optimal_rad) {
