@@ -198,22 +198,18 @@ std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, 
 
 // Why a tip fitted to the surface (`fitted`, where the ray from the distal segment along `dir`
 // leaves the mesh) is not trusted, or "" when it is. A fingertip that touches the palm or another
-// finger continues into it in the mesh, so the ray leaves far beyond the detected tip `t0`, or
-// through the side of the finger it touches. A fingertip the mesh lacks (curled under the hand,
-// unseen) ends the ray short of the detected tip: the detector sees the end of the fingertip, so
-// a fitted tip nearer the DIP than the detected one by more than the detector's along-finger
-// uncertainty (`max_shortfall`) is not the fingertip's end. (Detected tips fall short of the end,
-// rarely beyond it: on the bench's spread25 the fitted tips lie 1-8 mm beyond them.) Lengths in
-// world units; `mm` world units per hand mm.
+// finger continues into it in the mesh, so the ray leaves far beyond the detected tip `t0`. A
+// fingertip the mesh lacks (curled under the hand, unseen) ends the ray short of the detected tip:
+// the detector sees the end of the fingertip, so a fitted tip nearer the DIP than the detected one
+// by more than the detector's along-finger uncertainty (`max_shortfall`) is not the fingertip's
+// end. (Detected tips fall short of the end, rarely beyond it: on the bench's spread25 the fitted
+// tips lie 1-8 mm beyond them.) Lengths in world units; `mm` world units per hand mm.
 std::string WhyTipFitIsRefused(const RayHit& hit, const Eigen::Vector3d& dir,
                                const Eigen::Vector3d& fitted, const Eigen::Vector3d& t0,
                                const Eigen::Vector3d& dip, double max_shift, double max_shortfall,
                                double mm) {
-  constexpr double kCosFingertipEnd = 0.5;  // the end of a fingertip faces along its bone
   if (!hit.hit() || hit.normal.cast<double>().dot(dir) <= 0)
     return "no fingertip surface found beyond the distal joint";
-  if (hit.normal.cast<double>().dot(dir) < kCosFingertipEnd)
-    return "the surface beyond the distal joint faces sideways (the fingertip touches a finger?)";
   if ((fitted - t0).norm() > max_shift)
     return "no fingertip surface found near the detected tip (it touches the palm or a finger?)";
   const double shortfall = (t0 - dip).norm() - (fitted - dip).norm();
@@ -563,6 +559,11 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     const RayHit hit = probe.First(m, dir, 0, params.max_dist);
     const Eigen::Vector3d fitted =
         m + std::max(0.0, hit.distance - options.tip_inset_hand_mm * mm) * dir;
+    spdlog::debug(
+        "skeleton: {} tip ray leaves the mesh {:.2f} hand-mm past the distal midpoint, "
+        "at {:.0f} degrees to the surface normal",
+        kDigitNames[digit], hit.distance / mm,
+        std::acos(std::clamp(double(hit.normal.dot(dir.cast<float>())), -1.0, 1.0)) * 180 / M_PI);
     const std::string refused = WhyTipFitIsRefused(hit, dir, fitted, t0, a, max_shift,
                                                    options.along_detection_sd_hand_mm * mm, mm);
     if (refused.empty()) {
