@@ -4,6 +4,7 @@
 
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
+#include "handrig/eval/evaluate.h"
 #include "pipeline/driver.h"
 #include "pipeline/glog_route.h"
 #include "pipeline/stages.h"
@@ -77,6 +78,13 @@ int main(int argc, char** argv) {
   eval_cmd->add_option("--json", eval_json, "also write the report as JSON here");
   eval_cmd->add_option("--mesh", eval_mesh,
                        "evaluate this PLY (workspace frame) instead of WS/mesh/hand.ply");
+  std::vector<std::string> eval_only;
+  eval_cmd
+      ->add_option("--only", eval_only,
+                   "evaluate only these sections (comma-separated; alignment and sfm always)")
+      ->delimiter(',')
+      ->check(CLI::IsMember(
+          std::vector<std::string>(handrig::kEvalSections.begin(), handrig::kEvalSections.end())));
 
   try {
     app.parse(argc, argv);
@@ -92,7 +100,7 @@ int main(int argc, char** argv) {
     if (*stage) return handrig::RunSingleStage(stages, stage_name, run);
     if (*status) return handrig::PrintStatus(stages, status_ws);
     if (*synth_cmd) return handrig::RunSynth(synth);
-    if (*eval_cmd) return handrig::RunEval(eval_ws, eval_gt, eval_json, eval_mesh);
+    if (*eval_cmd) return handrig::RunEval(eval_ws, eval_gt, eval_json, eval_mesh, eval_only);
   } catch (const handrig::InputError& e) {
     return Fail(e, 2);
   } catch (const handrig::Error& e) {

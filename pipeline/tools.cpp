@@ -61,11 +61,12 @@ int RunSynth(const SynthCommand& command) {
 }
 
 int RunEval(const std::filesystem::path& workspace, const std::filesystem::path& gt_dir,
-            const std::filesystem::path& json_file, const std::filesystem::path& mesh_file) {
+            const std::filesystem::path& json_file, const std::filesystem::path& mesh_file,
+            const std::vector<std::string>& only) {
   if (!mesh_file.empty() && !std::filesystem::is_regular_file(mesh_file))
     throw InputError("no mesh at " + mesh_file.string(), "--mesh names a PLY file to evaluate",
                      "give the path of an existing .ply mesh");
-  const nlohmann::json report = EvaluateWorkspace(workspace, gt_dir, mesh_file);
+  const nlohmann::json report = EvaluateWorkspace(workspace, gt_dir, mesh_file, only);
   std::printf("%s", FormatEvalReport(report).c_str());
   if (!json_file.empty()) WriteJson(json_file, report);
   return 0;

@@ -20,8 +20,9 @@ int RunSynth(const SynthCommand& command);
 
 // Prints the accuracy report of `workspace` against the ground truth in `gt_dir` (synth's gt/);
 // also writes it as JSON to `json_file` when given. `mesh_file` replaces WS/mesh/hand.ply in the
-// mesh section when given.
+// mesh section when given. `only`, when not empty, names the sections to evaluate.
 int RunEval(const std::filesystem::path& workspace, const std::filesystem::path& gt_dir,
-            const std::filesystem::path& json_file, const std::filesystem::path& mesh_file);
+            const std::filesystem::path& json_file, const std::filesystem::path& mesh_file,
+            const std::vector<std::string>& only);
 
 }  // namespace handrig

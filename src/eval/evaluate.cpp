@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <initializer_list>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -403,8 +404,8 @@ Json Section(const char* name, const std::string& not_done, F evaluate) {
 
 }  // namespace
 
-Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir,
-                       const fs::path& mesh_file) {
+Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir, const fs::path& mesh_file,
+                       const std::vector<std::string>& only) {
   const Json stages = LoadStages(workspace);
   const GroundTruth gt = LoadGroundTruth(gt_dir);
   Json report = {{"version", 1},
@@ -430,24 +431,25 @@ Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir,
     return alignment ? NotDone(stages, names) : no_alignment;
   };
   const Sim3 gt_from_rec = alignment ? alignment->gt_from_rec : Sim3{};
-  report["depth"] = Section("depth", needs({"undistort", "mvs"}),
-                            [&] { return EvaluateDepth(workspace, gt, gt_from_rec); });
-  report["fused"] = Section("fused", needs({"fusion"}),
-                            [&] { return EvaluateFused(workspace, gt, gt_from_rec); });
-  report["mesh"] = Section("mesh", needs({"mesh"}), [&] {
+  auto add = [&](const char* name, const std::string& not_done, auto evaluate) {
+    if (only.empty() || std::find(only.begin(), only.end(), name) != only.end())
+      report[name] = Section(name, not_done, evaluate);
+  };
+  add("depth", needs({"undistort", "mvs"}),
+      [&] { return EvaluateDepth(workspace, gt, gt_from_rec); });
+  add("fused", needs({"fusion"}), [&] { return EvaluateFused(workspace, gt, gt_from_rec); });
+  add("mesh", needs({"mesh"}), [&] {
     return EvaluateMesh(workspace, mesh_file.empty() ? workspace / "mesh" / "hand.ply" : mesh_file,
                         gt, gt_from_rec);
   });
-  report["joints"] = Section("joints", needs({"keypoints3d"}), [&] {
-    return EvaluateJoints(workspace / "keypoints" / "joints3d.json", gt, gt_from_rec);
-  });
-  report["skeleton"] = Section("skeleton", needs({"skeleton"}), [&] {
-    return EvaluateJoints(workspace / "rig" / "skeleton.json", gt, gt_from_rec);
-  });
-  report["masks"] = Section("masks", needs({"segment"}),
-                            [&] { return EvaluateMasksBeyondCut(workspace, gt, gt_from_rec); });
-  report["texture"] = Section("texture", needs({"mesh", "texture"}),
-                              [&] { return EvaluateTexture(workspace, gt, gt_from_rec); });
+  add("joints", needs({"keypoints3d"}),
+      [&] { return EvaluateJoints(workspace / "keypoints" / "joints3d.json", gt, gt_from_rec); });
+  add("skeleton", needs({"skeleton"}),
+      [&] { return EvaluateJoints(workspace / "rig" / "skeleton.json", gt, gt_from_rec); });
+  add("masks", needs({"segment"}),
+      [&] { return EvaluateMasksBeyondCut(workspace, gt, gt_from_rec); });
+  add("texture", needs({"mesh", "texture"}),
+      [&] { return EvaluateTexture(workspace, gt, gt_from_rec); });
   return report;
 }
 

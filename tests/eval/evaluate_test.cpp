@@ -257,6 +257,19 @@ TEST(EvaluateWorkspace, MissingStagesAreReportedAsMissingNotZero) {
   EXPECT_EQ(none["mesh"], json({{"missing", "sfm stage not done"}}));
 }
 
+TEST(EvaluateWorkspace, OnlyTheNamedSectionsAreEvaluated) {
+  Fixture f("eval_only");
+  f.WritePerfectWorkspace();
+  f.WriteManifest(kAllDone);
+  const json report = EvaluateWorkspace(f.ws, f.gt, {}, {"depth", "joints"});
+  EXPECT_TRUE(report["sfm"].contains("registered_fraction"));
+  EXPECT_EQ(report["depth"]["within_1mm"].get<double>(), 1.0);
+  EXPECT_LT(report["joints"]["mpjpe_mm"].get<double>(), 1e-4);
+  for (const char* left_out : {"fused", "mesh", "skeleton", "masks", "texture"})
+    EXPECT_FALSE(report.contains(left_out)) << left_out;
+  EXPECT_NE(FormatEvalReport(report).find("(not in the report)"), std::string::npos);
+}
+
 TEST(EvaluateWorkspace, UnusableInputsAreInputErrors) {
   Fixture f("eval_errors");
   EXPECT_THROW(EvaluateWorkspace(f.ws, f.gt), InputError);  // no manifest

@@ -34,9 +34,11 @@
 //               hand_pixels_from ("gt masks" or "gt mesh"), reconstructed_cameras (the same
 //               keys without per_view: rendered from dense/sparse against dense/images)
 //   stages:     {<stage>: {status, duration_s, peak_rss_mb}} for every stage in the manifest
+#include <array>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <vector>
 
 namespace handrig {
 
@@ -44,9 +46,15 @@ namespace handrig {
 // has no manifest; a done stage whose outputs cannot be read throws Error naming the file.
 // `mesh_file`, when given, is evaluated in the mesh section instead of WS/mesh/hand.ply (another
 // mesher's output from the same workspace, in the reconstruction's frame: the bench's anchor).
+// `only`, when not empty, names the sections to evaluate (of kEvalSections; alignment and sfm are
+// always there); the others are left out of the report.
 nlohmann::json EvaluateWorkspace(const std::filesystem::path& workspace,
                                  const std::filesystem::path& gt_dir,
-                                 const std::filesystem::path& mesh_file = {});
+                                 const std::filesystem::path& mesh_file = {},
+                                 const std::vector<std::string>& only = {});
+
+inline constexpr std::array<const char*, 7> kEvalSections = {
+    "depth", "fused", "mesh", "joints", "skeleton", "masks", "texture"};
 
 // The report as a plain-text table, one line per metric, grouped by section.
 std::string FormatEvalReport(const nlohmann::json& report);
