@@ -748,15 +748,16 @@ class MvsRun {
     stats.depth_max = st.range.max;
     const Level& l0 = ref.levels[0];
     st.roi = ScaleBox(view_roi, camera.width, camera.height, l0.width, l0.height);
-    const SourceSelection selection{
-        options_.num_source_views + 4, options_.min_triangulation_angle_deg,
-        options_.max_triangulation_angle_deg, options_.source_optimal_angle_deg};
-    for (const SourceView& s : SelectSourceViews(scene_.sparse, view.image_id, selection)) {
-      const auto it = index_of_.find(s.image_id);
-      if (it == index_of_.end() || !cache_.Available(it->second)) continue;
-      if (static_cast<int>(st.sources.size()) >= options_.num_source_views) break;
-      st.sources.push_back(it->second);
-    }
+    const SourceSelection selection{options_.num_source_views, options_.min_triangulation_angle_deg,
+                                    options_.max_triangulation_angle_deg,
+                                    options_.source_optimal_angle_deg};
+    const auto has_image = [&](uint32_t image_id) {
+      const auto it = index_of_.find(image_id);
+      return it != index_of_.end() && cache_.Available(it->second);
+    };
+    for (const SourceView& s :
+         SelectSourceViews(scene_.sparse, view.image_id, selection, has_image))
+      st.sources.push_back(index_of_.at(s.image_id));
   }
 
   // The pyramids of the sources of v that have an image; drops those that have none.

@@ -108,7 +108,8 @@ struct Sighting {
 }  // namespace
 
 std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref_image_id,
-                                          const SourceSelection& selection) {
+                                          const SourceSelection& selection,
+                                          const std::function<bool(uint32_t)>& usable) {
   const auto ref_it = model.images.find(ref_image_id);
   HR_CHECK(ref_it != model.images.end(), "unknown reference image");
   const Eigen::Vector3d ref_centre = ref_it->second.CameraCenter();
@@ -147,7 +148,8 @@ std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref
   for (size_t c = 0; c < candidate_ids.size(); ++c) {
     views[c] = {candidate_ids[c], static_cast<int>(angles[c].size()), Median(angles[c])};
     open[c] = views[c].median_angle_deg >= selection.min_angle_deg &&
-              views[c].median_angle_deg <= selection.max_angle_deg;
+              views[c].median_angle_deg <= selection.max_angle_deg &&
+              (!usable || usable(candidate_ids[c]));
   }
   // Greedy: each pick is the candidate whose rays add the most angle to the reference's and to
   // those of the sources already picked, so the sources spread around the reference instead of

@@ -170,6 +170,12 @@ TEST(SelectSourceViews, SpreadsTheSourcesAroundTheReference) {
   EXPECT_EQ(views[0].image_id, 2u);
   EXPECT_EQ(views[1].image_id, 4u);  // the other side, not im3 beside im2
   EXPECT_EQ(views[1].shared_points, 100);
+  // Without im2's image: im3 is the best, and im2 (never picked) does not push it aside.
+  const auto without_im2 =
+      SelectSourceViews(model, 1, {2, 2, 60, 10}, [](uint32_t id) { return id != 2; });
+  ASSERT_EQ(without_im2.size(), 2u);
+  EXPECT_EQ(without_im2[0].image_id, 3u);
+  EXPECT_EQ(without_im2[1].image_id, 4u);
 }
 
 TEST(ComputeDepthRange, PercentilesWithMargin) {

@@ -6,6 +6,7 @@
 // {X : n · X + d = 0} with unit normal n facing the camera, so d = -n · X > 0 for its points.
 #include <Eigen/Core>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <vector>
 
@@ -55,9 +56,11 @@ struct SourceSelection {
 // angle is in [min_angle_deg, max_angle_deg], each pick maximises the sum over its shared points
 // of the product of min(1, (angle / optimal_angle)^2) with the reference and with every source
 // picked before that sees the point. Small baselines, and sources beside one already picked,
-// count little. At most max_views.
-std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref_image_id,
-                                          const SourceSelection& selection);
+// count little. At most max_views. Images for which `usable` (when given) is false are never
+// picked, so they do not lower the scores of the others either (an image that is missing).
+std::vector<SourceView> SelectSourceViews(
+    const SparseModel& model, uint32_t ref_image_id, const SourceSelection& selection,
+    const std::function<bool(uint32_t image_id)>& usable = nullptr);
 
 struct DepthRange {
   double min = 0, max = 0;  // z-depth, model units
