@@ -563,7 +563,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
         "skeleton: {} tip ray leaves the mesh {:.2f} hand-mm past the distal midpoint, "
         "at {:.0f} degrees to the surface normal",
         kDigitNames[digit], hit.distance / mm,
-        std::acos(std::clamp(double(hit.normal.dot(dir.cast<float>())), -1.0, 1.0)) * 180 / M_PI);
+        std::acos(std::clamp(hit.normal.cast<double>().dot(dir), -1.0, 1.0)) * 180 / M_PI);
     const std::string refused = WhyTipFitIsRefused(hit, dir, fitted, t0, a, max_shift,
                                                    options.along_detection_sd_hand_mm * mm, mm);
     if (refused.empty()) {
