@@ -9,6 +9,7 @@
 #include <opencv2/imgproc.hpp>
 #include <optional>
 #include <set>
+#include <string_view>
 
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
@@ -432,6 +433,9 @@ Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir, const 
   };
   const Sim3 gt_from_rec = alignment ? alignment->gt_from_rec : Sim3{};
   auto add = [&](const char* name, const std::string& not_done, auto evaluate) {
+    HR_CHECK(std::find_if(kEvalSections.begin(), kEvalSections.end(), [&](const char* s) {
+               return std::string_view(s) == name;
+             }) != kEvalSections.end());
     if (only.empty() || std::find(only.begin(), only.end(), name) != only.end())
       report[name] = Section(name, not_done, evaluate);
   };
@@ -479,8 +483,9 @@ void FormatLeaves(const Json& json, const std::string& prefix, std::string* out)
 std::string FormatEvalReport(const Json& report) {
   std::string out = fmt::format("handrig eval: {} against {}\n", report.value("workspace", ""),
                                 report.value("ground_truth", ""));
-  for (const char* section :
-       {"alignment", "sfm", "depth", "fused", "mesh", "masks", "joints", "skeleton", "texture"}) {
+  std::vector<const char*> sections = {"alignment", "sfm"};
+  sections.insert(sections.end(), kEvalSections.begin(), kEvalSections.end());
+  for (const char* section : sections) {
     out += fmt::format("\n{}\n", section);
     if (!report.contains(section)) {
       out += "  (not in the report)\n";

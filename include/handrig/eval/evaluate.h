@@ -53,8 +53,9 @@ nlohmann::json EvaluateWorkspace(const std::filesystem::path& workspace,
                                  const std::filesystem::path& mesh_file = {},
                                  const std::vector<std::string>& only = {});
 
+// The sections after alignment and sfm, in the report's order.
 inline constexpr std::array<const char*, 7> kEvalSections = {
-    "depth", "fused", "mesh", "joints", "skeleton", "masks", "texture"};
+    "depth", "fused", "mesh", "masks", "joints", "skeleton", "texture"};
 
 // The report as a plain-text table, one line per metric, grouped by section.
 std::string FormatEvalReport(const nlohmann::json& report);
