@@ -10,7 +10,7 @@ features:
 matching:
   method: auto              # exhaustive up to exhaustive_max_images, else sequential
   exhaustive_max_images: 60  # exhaustive costs N²/2 pairs: 1770 at 60 views
-  guided_matching: false    # true doubles the inliers and triples the time
+  guided_matching: false    # true: COLMAP's matcher, ~2x inliers, ~3x time, not reproducible
 sfm:
   mapper: global            # handrig's (issue 9; falls back to colmap mapper); incremental: colmap mapper
   min_registered_fraction: 0.6

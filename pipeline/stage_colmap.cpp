@@ -7,9 +7,12 @@
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
+#include "handrig/core/progress.h"
+#include "handrig/core/threads.h"
 #include "handrig/io/colmap_model.h"
 #include "handrig/io/ply.h"
 #include "handrig/sfm/database.h"
+#include "handrig/sfm/feature_matching.h"
 #include "handrig/sfm/global_mapper.h"
 #include "pipeline/stages.h"
 
@@ -56,6 +59,45 @@ int Median(std::vector<int> values) {
   return values[values.size() / 2];
 }
 
+// Exact SIFT matches (sfm/feature_matching.h) of the pairs that COLMAP's exhaustive or sequential
+// matcher would match, images in name order; pairs with too few matches to verify are left out.
+std::vector<PairMatches> MatchAllPairs(const std::filesystem::path& database,
+                                       const MatchingOptions& options) {
+  const std::map<uint32_t, SiftDescriptors> descriptors = ReadSiftDescriptors(database);
+  std::vector<DbImage> images;
+  for (auto& [id, image] : ReadMatchDatabase(database).images) images.push_back(std::move(image));
+  std::sort(images.begin(), images.end(),
+            [](const DbImage& a, const DbImage& b) { return a.name < b.name; });
+  const int n = static_cast<int>(images.size());
+  const bool sequential = UsesSequentialMatching(options, n);
+  const std::vector<std::pair<int, int>> pairs =
+      sequential ? SequentialPairs(n, options.sequential_overlap, /*quadratic=*/true)
+                 : ExhaustivePairs(n);
+  spdlog::info("matching: {} matching of {} images, {} pairs",
+               sequential ? "sequential" : "exhaustive", n, pairs.size());
+  SiftMatchOptions match_options;
+  match_options.max_ratio = options.max_ratio;
+  match_options.Check();
+  const SiftDescriptors none;
+  const auto descriptors_of = [&](const DbImage& image) -> const SiftDescriptors& {
+    const auto it = descriptors.find(image.image_id);
+    return it == descriptors.end() ? none : it->second;
+  };
+  std::vector<PairMatches> matched(pairs.size());
+  Progress progress("matching", static_cast<long>(pairs.size()));
+  ParallelFor(0, static_cast<int>(pairs.size()), [&](int k) {
+    const DbImage& a = images[pairs[k].first];
+    const DbImage& b = images[pairs[k].second];
+    matched[k] = {a.name, b.name,
+                  MatchSiftDescriptors(descriptors_of(a), descriptors_of(b), match_options)};
+    progress.Tick();
+  });
+  std::erase_if(matched, [&](const PairMatches& p) {
+    return static_cast<int>(p.matches.size()) < options.min_num_inliers;
+  });
+  return matched;
+}
+
 }  // namespace
 
 StageResult RunFeaturesStage(StageContext& ctx) {
@@ -90,8 +132,13 @@ StageResult RunMatchingStage(StageContext& ctx) {
   std::filesystem::copy_file(ctx.In("colmap/features.db"), database,
                              std::filesystem::copy_options::overwrite_existing);
   const IngestedSet set = LoadIngested(ctx);
-  MatchFeatures(database, static_cast<int>(set.images.size()), ctx.config->matching, ctx.threads,
-                ctx.log_file);
+  const MatchingOptions& options = ctx.config->matching;
+  if (options.guided_matching)
+    MatchFeatures(database, static_cast<int>(set.images.size()), options, ctx.threads,
+                  ctx.log_file);
+  else
+    VerifyMatches(database, MatchAllPairs(database, options), options, ctx.tmp / "raw_matches.txt",
+                  ctx.log_file);
   const DatabaseStats stats = ReadDatabaseStats(database);
   std::vector<std::string> unmatched;
   for (const auto& [name, pairs] : stats.verified_pairs_per_image)

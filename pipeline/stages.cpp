@@ -52,7 +52,7 @@ const StageTable& PipelineStages() {
   static const StageTable stages({
       {"ingest", 1, {}, {"images", "images.json"}, RunIngestStage, /*reads_photos=*/true},
       {"features", 1, {"ingest"}, {"colmap/features.db"}, RunFeaturesStage},
-      {"matching", 1, {"ingest", "features"}, {"colmap/database.db"}, RunMatchingStage},
+      {"matching", 2, {"ingest", "features"}, {"colmap/database.db"}, RunMatchingStage},
       {"sfm", 1, {"ingest", "matching"}, {"sparse"}, RunSfmStage},
       {"undistort", 1, {"ingest", "sfm"}, {"dense/images", "dense/sparse"}, RunUndistortStage},
       {"keypoints2d",

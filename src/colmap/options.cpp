@@ -20,7 +20,8 @@ void MatchingOptions::Describe(Fields& f) {
   f("method", method, "auto: exhaustive up to exhaustive_max_images, else sequential");
   f("exhaustive_max_images", exhaustive_max_images, "auto switches to sequential above this");
   f("sequential_overlap", sequential_overlap, "sequential: match each image with this many next");
-  f("guided_matching", guided_matching, "re-match guided by the two-view geometry");
+  f("guided_matching", guided_matching,
+    "re-match guided by the two-view geometry (COLMAP's matcher: not reproducible)");
   f("max_ratio", max_ratio, "Lowe's ratio test");
   f("min_num_inliers", min_num_inliers, "two-view geometries with fewer inliers are dropped");
 }

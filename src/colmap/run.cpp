@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <fstream>
 
 #include "handrig/colmap/colmap.h"
 #include "handrig/core/error.h"
@@ -35,11 +36,14 @@ void ExtractFeatures(const std::filesystem::path& database, const std::filesyste
             "see the log; a damaged image or too little memory are the usual causes", log_file);
 }
 
+bool UsesSequentialMatching(const MatchingOptions& o, int num_images) {
+  return o.method == MatchingMethod::kSequential ||
+         (o.method == MatchingMethod::kAuto && num_images > o.exhaustive_max_images);
+}
+
 void MatchFeatures(const std::filesystem::path& database, int num_images, const MatchingOptions& o,
                    int threads, const std::filesystem::path& log_file) {
-  const bool sequential =
-      o.method == MatchingMethod::kSequential ||
-      (o.method == MatchingMethod::kAuto && num_images > o.exhaustive_max_images);
+  const bool sequential = UsesSequentialMatching(o, num_images);
   std::vector<std::string> args = {
       sequential ? "sequential_matcher" : "exhaustive_matcher",
       "--database_path", database.string(), "--SiftMatching.use_gpu", "0",
@@ -55,6 +59,26 @@ void MatchFeatures(const std::filesystem::path& database, int num_images, const 
   spdlog::info("matching: {} matching of {} images", sequential ? "sequential" : "exhaustive",
                num_images);
   RunColmap(args, "see the log", log_file);
+}
+
+void VerifyMatches(const std::filesystem::path& database, const std::vector<PairMatches>& pairs,
+                   const MatchingOptions& o, const std::filesystem::path& match_list,
+                   const std::filesystem::path& log_file) {
+  {
+    std::ofstream out(match_list);
+    for (const PairMatches& p : pairs) {
+      out << p.name1 << ' ' << p.name2 << '\n';
+      for (const auto& [i1, i2] : p.matches) out << i1 << ' ' << i2 << '\n';
+      out << '\n';
+    }
+    if (!out)
+      throw Error("cannot write the match list " + match_list.string(), "", "check the disk space");
+  }
+  RunColmap({"matches_importer", "--database_path", database.string(), "--match_list_path",
+             match_list.string(), "--match_type", "raw", "--SiftMatching.use_gpu", "0",
+             "--SiftMatching.num_threads", "1", "--SiftMatching.min_num_inliers",
+             std::to_string(o.min_num_inliers)},
+            "see the log", log_file);
 }
 
 SparseModel RunIncrementalMapper(const std::filesystem::path& database,

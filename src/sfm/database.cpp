@@ -240,6 +240,41 @@ MatchDatabase ReadMatchDatabase(const std::filesystem::path& database) {
   return data;
 }
 
+std::map<uint32_t, SiftDescriptors> ReadSiftDescriptors(const std::filesystem::path& database) {
+  if (!std::filesystem::exists(database))
+    throw Error("the COLMAP database " + database.string() + " is missing", "", kHint);
+  Db db(database, SQLITE_OPEN_READONLY);
+  std::map<uint32_t, SiftDescriptors> out;
+  Statement s(db, "SELECT image_id, rows, cols, data FROM descriptors");
+  while (s.Step()) {
+    const auto id = static_cast<uint32_t>(s.Int(0));
+    const auto rows = static_cast<size_t>(s.Int(1));
+    const std::string what = "descriptors of image " + std::to_string(id);
+    if (rows == 0) continue;
+    if (s.Int(2) != SiftDescriptors::ColsAtCompileTime)
+      throw Error("the COLMAP database is garbled", what + ": not 128 columns", kHint);
+    const std::vector<uint8_t> v = s.Blob<uint8_t>(3, rows * 128, what);
+    if (v.empty()) continue;
+    out[id] = Eigen::Map<const SiftDescriptors>(v.data(), static_cast<Eigen::Index>(rows), 128);
+  }
+  return out;
+}
+
+void WriteSiftDescriptors(const std::filesystem::path& database,
+                          const std::map<uint32_t, SiftDescriptors>& descriptors) {
+  Db db(database, SQLITE_OPEN_READWRITE);
+  db.Exec("BEGIN");
+  Statement s(db, "INSERT OR REPLACE INTO descriptors VALUES (?, ?, 128, ?)");
+  for (const auto& [id, d] : descriptors) {
+    sqlite3_bind_int64(s.get(), 1, id);
+    sqlite3_bind_int64(s.get(), 2, d.rows());
+    sqlite3_bind_blob(s.get(), 3, d.data(), static_cast<int>(d.size()), SQLITE_TRANSIENT);
+    s.Step();
+    s.Reset();
+  }
+  db.Exec("COMMIT");
+}
+
 void WriteMatchDatabase(const std::filesystem::path& database, const MatchDatabase& data) {
   std::filesystem::remove(database);
   Db db(database, SQLITE_OPEN_READWRITE | SQLITE_OPEN_CREATE);

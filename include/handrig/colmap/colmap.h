@@ -37,7 +37,10 @@ struct MatchingOptions {
   MatchingMethod method = MatchingMethod::kAuto;  // auto: exhaustive up to exhaustive_max_images
   int exhaustive_max_images = 60;   // above this, auto switches to sequential matching
   int sequential_overlap = 20;      // sequential: each image is matched with this many next ones
-  bool guided_matching = false;     // re-match guided by the two-view geometry: ~2x inliers, ~3x time
+  // Re-match guided by the two-view geometry: ~2x inliers, ~3x time. Runs COLMAP's own matcher,
+  // whose matches differ a little from run to run; without it handrig matches exactly and
+  // reproducibly (sfm/feature_matching.h) and COLMAP verifies.
+  bool guided_matching = false;
   double max_ratio = 0.8;           // Lowe's ratio test
   int min_num_inliers = 15;         // two-view geometries with fewer inliers are dropped
 
@@ -123,8 +126,28 @@ DatabaseStats ReadDatabaseStats(const std::filesystem::path& database);
 void ExtractFeatures(const std::filesystem::path& database, const std::filesystem::path& image_dir,
                      const FeaturesOptions& options, int threads, const std::filesystem::path& log_file);
 
+// Whether `options` ask for sequential (else exhaustive) matching of num_images images.
+bool UsesSequentialMatching(const MatchingOptions& options, int num_images);
+
+// COLMAP's own matcher (exhaustive_matcher / sequential_matcher). Used only for guided matching:
+// its FLANN matches differ a little from run to run (see sfm/feature_matching.h).
 void MatchFeatures(const std::filesystem::path& database, int num_images,
                    const MatchingOptions& options, int threads, const std::filesystem::path& log_file);
+
+// Putative matches of one image pair: (keypoint index in image 1, keypoint index in image 2).
+struct PairMatches {
+  std::string name1, name2;  // image names as in the database
+  std::vector<std::pair<uint32_t, uint32_t>> matches;
+};
+
+// COLMAP's two-view geometric verification of `pairs` (`colmap matches_importer --match_type
+// raw`, through the scratch text file match_list): stores the matches and the verified two-view
+// geometries in `database`. On one thread, in the order of `pairs`: COLMAP's RANSAC draws from a
+// generator per thread, so more threads would verify differently from run to run (verification
+// is a few percent of the time of matching).
+void VerifyMatches(const std::filesystem::path& database, const std::vector<PairMatches>& pairs,
+                   const MatchingOptions& options, const std::filesystem::path& match_list,
+                   const std::filesystem::path& log_file);
 
 // Runs `colmap mapper` and returns the model with the most registered images. Throws Error when
 // COLMAP fails or reconstructs nothing.

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "handrig/io/colmap_model.h"
+#include "handrig/sfm/feature_matching.h"
 
 namespace handrig {
 
@@ -67,6 +68,13 @@ std::pair<uint32_t, uint32_t> ImageIdsOfPair(int64_t pair_id);
 // or is not a COLMAP database, when a blob has the wrong size, or when a camera model is not one
 // handrig supports.
 MatchDatabase ReadMatchDatabase(const std::filesystem::path& database);
+
+// The SIFT descriptors of every image that has them, image id -> descriptors (uint8, 128 columns).
+// Throws Error as ReadMatchDatabase, and when a blob's size does not fit its rows.
+std::map<uint32_t, SiftDescriptors> ReadSiftDescriptors(const std::filesystem::path& database);
+// Stores descriptors into an existing database (replacing an image's old ones).
+void WriteSiftDescriptors(const std::filesystem::path& database,
+                          const std::map<uint32_t, SiftDescriptors>& descriptors);
 
 // Writes a new database with COLMAP 3.8's schema holding `data` (no descriptors, no raw matches
 // beyond the inliers). Overwrites `database`. Used by tests and tools; COLMAP reads the result.
