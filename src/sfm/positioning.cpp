@@ -34,8 +34,14 @@ GlobalPositioningResult SolveGlobalPositions(const std::map<uint32_t, Eigen::Mat
     return Eigen::Vector3d(uniform(random), uniform(random), uniform(random));
   };
 
-  std::map<uint32_t, Eigen::Vector3d> centres;
-  for (const auto& [id, r] : rotations) centres[id] = random_vector();
+  // Centres, points and scales each in one array: Ceres orders the blocks of a group by their
+  // addresses, and separate heap nodes would give an order that changes from run to run.
+  std::vector<Eigen::Vector3d> centres;
+  std::map<uint32_t, size_t> centre_of;  // image id -> index in centres
+  for (const auto& [id, r] : rotations) {
+    centre_of[id] = centres.size();
+    centres.push_back(random_vector());
+  }
   std::vector<Eigen::Vector3d> points(tracks.size());
   size_t num_observations = 0;
   for (const BearingTrack& t : tracks) num_observations += t.views.size();
@@ -57,15 +63,16 @@ GlobalPositioningResult SolveGlobalPositions(const std::map<uint32_t, Eigen::Mat
       double* scale = &scales.back();
       problem.AddResidualBlock(new ceres::AutoDiffCostFunction<RayCost, 3, 3, 3, 1>(
                                    new RayCost(r->second.transpose() * ray.normalized())),
-                               &loss, centres[image_id].data(), points[t].data(), scale);
+                               &loss, centres[centre_of.at(image_id)].data(), points[t].data(),
+                               scale);
       problem.SetParameterLowerBound(scale, 0, 1e-5);
       ordering->AddElementToGroup(scale, 0);
       ordering->AddElementToGroup(points[t].data(), 1);
       constrained[image_id] = true;
     }
   }
-  for (auto& [id, c] : centres)
-    if (constrained.count(id)) ordering->AddElementToGroup(c.data(), 2);
+  for (const auto& [id, k] : centre_of)
+    if (constrained.count(id)) ordering->AddElementToGroup(centres[k].data(), 2);
   if (problem.NumResidualBlocks() == 0) {
     delete ordering;
     return result;
@@ -84,8 +91,8 @@ GlobalPositioningResult SolveGlobalPositions(const std::map<uint32_t, Eigen::Mat
   result.initial_cost = summary.initial_cost;
   result.final_cost = summary.final_cost;
   result.iterations = static_cast<int>(summary.iterations.size());
-  for (const auto& [id, c] : centres)
-    if (constrained.count(id)) result.centres[id] = c;
+  for (const auto& [id, k] : centre_of)
+    if (constrained.count(id)) result.centres[id] = centres[k];
   result.points = std::move(points);
   return result;
 }

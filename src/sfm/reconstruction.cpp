@@ -245,10 +245,22 @@ double ReprojectionErrorPx(const Reconstruction& recon, const Eigen::Vector3d& x
 
 BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reconstruction* recon) {
   BundleAdjustmentReport report;
-  std::map<uint32_t, Pose6> poses;
-  for (const auto& [id, pose] : recon->poses) poses[id] = ToPose6(pose);
-  std::map<uint32_t, std::vector<double>> params;
-  for (const auto& [id, camera] : recon->cameras) params[id] = camera.params;
+  // All pose and camera blocks in one buffer, in id order: Ceres orders the blocks of a group by
+  // their addresses, so blocks in separate heap allocations would be solved in an order (and
+  // with rounding) that changes from run to run.
+  std::vector<double> blocks;
+  std::map<uint32_t, size_t> pose_at, params_at;  // id -> offset in blocks
+  for (const auto& [id, pose] : recon->poses) {
+    pose_at[id] = blocks.size();
+    const Pose6 p = ToPose6(pose);
+    blocks.insert(blocks.end(), p.begin(), p.end());
+  }
+  for (const auto& [id, camera] : recon->cameras) {
+    params_at[id] = blocks.size();
+    blocks.insert(blocks.end(), camera.params.begin(), camera.params.end());
+  }
+  const auto pose_block = [&](uint32_t id) { return blocks.data() + pose_at.at(id); };
+  const auto params_block = [&](uint32_t id) { return blocks.data() + params_at.at(id); };
   const std::map<uint32_t, int> counts = ObservationsPerImage(*recon);
   if (counts.empty()) return report;
   const uint32_t gauge = std::max_element(counts.begin(), counts.end(), [](auto& a, auto& b) {
@@ -265,15 +277,15 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
       const uint32_t camera_id = recon->images->at(o.image_id).camera_id;
       problem.AddResidualBlock(
           MakeReprojectionCost(recon->cameras.at(camera_id), recon->Keypoint(o)), &loss,
-          poses.at(o.image_id).data(), p.xyz.data(), params.at(camera_id).data());
+          pose_block(o.image_id), p.xyz.data(), params_block(camera_id));
       used_cameras[camera_id] = true;
     }
   if (problem.NumResidualBlocks() == 0) return report;
-  problem.SetParameterBlockConstant(poses.at(gauge).data());
+  problem.SetParameterBlockConstant(pose_block(gauge));
   for (const auto& [camera_id, unused] : used_cameras) {
     const Camera& camera = recon->cameras.at(camera_id);
     const std::vector<int> constant = ConstantParams(camera.model, options);
-    double* block = params.at(camera_id).data();
+    double* block = params_block(camera_id);
     if (constant.size() == camera.params.size()) {
       problem.SetParameterBlockConstant(block);
     } else if (!constant.empty()) {
@@ -295,8 +307,13 @@ BundleAdjustmentReport BundleAdjust(const BundleAdjustmentOptions& options, Reco
   report.final_rms_px = std::sqrt(2 * summary.final_cost / n);
   report.iterations = static_cast<int>(summary.iterations.size());
   if (!report.usable) return report;
-  for (auto& [id, pose] : recon->poses) pose = FromPose6(poses.at(id));
-  for (auto& [id, camera] : recon->cameras) camera.params = params.at(id);
+  for (auto& [id, pose] : recon->poses) {
+    Pose6 p;
+    std::copy_n(pose_block(id), p.size(), p.begin());
+    pose = FromPose6(p);
+  }
+  for (auto& [id, camera] : recon->cameras)
+    std::copy_n(params_block(id), camera.params.size(), camera.params.begin());
   return report;
 }
 
