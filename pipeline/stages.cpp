@@ -51,9 +51,9 @@ FloatMap ReadDepthMap(const StageContext& ctx, const std::string& image_name) {
 const StageTable& PipelineStages() {
   static const StageTable stages({
       {"ingest", 1, {}, {"images", "images.json"}, RunIngestStage, /*reads_photos=*/true},
-      {"features", 1, {"ingest"}, {"colmap/features.db"}, RunFeaturesStage},
+      {"features", 2, {"ingest"}, {"colmap/features.db"}, RunFeaturesStage},
       {"matching", 2, {"ingest", "features"}, {"colmap/database.db"}, RunMatchingStage},
-      {"sfm", 1, {"ingest", "matching"}, {"sparse"}, RunSfmStage},
+      {"sfm", 2, {"ingest", "matching"}, {"sparse"}, RunSfmStage},
       {"undistort", 1, {"ingest", "sfm"}, {"dense/images", "dense/sparse"}, RunUndistortStage},
       {"keypoints2d",
        1,

@@ -34,6 +34,8 @@ void ExtractFeatures(const std::filesystem::path& database, const std::filesyste
              "--SiftExtraction.domain_size_pooling", Flag(o.domain_size_pooling),
              "--SiftExtraction.estimate_affine_shape", Flag(o.estimate_affine_shape)},
             "see the log; a damaged image or too little memory are the usual causes", log_file);
+  const int dropped = DropBorderFeatures(database, 1.0);
+  spdlog::debug("features: {} features on the image borders removed", dropped);
 }
 
 bool UsesSequentialMatching(const MatchingOptions& o, int num_images) {

@@ -89,6 +89,22 @@ echo "cached run: $(/usr/bin/python3 -c "print(round($(date +%s.%N) - $start, 2)
 check "second run is all cached" test "$(stage_lines "$tmp/run2.log" | tr ' ' '\n' | grep -c '=ran$')" -eq 0
 check "second run lists the cached stages" test "$(stage_lines "$tmp/run2.log" | tr ' ' '\n' | grep -c '=cached$')" -ge 14
 
+# 2b. Reproducible: matching and sfm once more give the same matches and the same model, byte for
+# byte (COLMAP's own matcher and a multi-threaded Ceres did not).
+pair_tables() {  # a digest of the matches and two-view geometries of a COLMAP database
+  /usr/bin/python3 -c "import sqlite3,sys,hashlib; db=sqlite3.connect(sys.argv[1]); h=hashlib.md5()
+for t in ('matches', 'two_view_geometries'):
+  for row in db.execute('SELECT * FROM ' + t + ' ORDER BY pair_id'): h.update(repr(row).encode())
+print(h.hexdigest())" "$1"
+}
+matches_before=$(pair_tables "$ws/colmap/database.db")
+mkdir "$tmp/sparse_before" && cp "$ws/sparse/"* "$tmp/sparse_before/"
+"$handrig" run-pipeline "$sample" -w "$ws" -c "$cfg" --from matching --to sfm >"$tmp/run2b.log" 2>&1
+check "matching and sfm again exit 0" test $? -eq 0
+check "matching again: the same matches and verified pairs" \
+  test "$(pair_tables "$ws/colmap/database.db")" = "$matches_before"
+check "sfm again: the same sparse model, byte for byte" diff -r "$tmp/sparse_before" "$ws/sparse"
+
 # 3. A matching option re-runs matching and what follows (up to undistort here), nothing before.
 "$handrig" run-pipeline -w "$ws" --set matching.max_ratio=0.75 --to undistort >"$tmp/run3.log" 2>&1
 check "--set run exits 0" test $? -eq 0

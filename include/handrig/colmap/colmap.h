@@ -123,8 +123,17 @@ struct DatabaseStats {
 };
 DatabaseStats ReadDatabaseStats(const std::filesystem::path& database);
 
+// `colmap feature_extractor`, then DropBorderFeatures(database, 1).
 void ExtractFeatures(const std::filesystem::path& database, const std::filesystem::path& image_dir,
                      const FeaturesOptions& options, int threads, const std::filesystem::path& log_file);
+
+// Removes the features (keypoint and descriptor rows together) whose centre is closer to an image
+// border than `scales` times their scale. COLMAP 3.8's SIFT (VLFeat) builds the descriptor of a
+// feature within about half its scale of the bottom border partly from memory past the image:
+// those few descriptors (1-3 per image) change from run to run, and with them the matches and
+// everything after. Features that close to the border are poor matches anyway: most of their
+// window lies outside the photo. Returns the number removed.
+int DropBorderFeatures(const std::filesystem::path& database, double scales);
 
 // Whether `options` ask for sequential (else exhaustive) matching of num_images images.
 bool UsesSequentialMatching(const MatchingOptions& options, int num_images);
