@@ -307,7 +307,7 @@ StageResult RunFusionStage(StageContext& ctx) {
     options.input_type = DepthMapKind::kPhotometric;
   }
   const auto fused = ctx.Out("dense/fused.ply");
-  FuseDepthMaps(ctx.In("dense"), fused, options, ctx.threads, ctx.log_file);
+  FuseDepthMaps(ctx.In("dense"), fused, options, ctx.log_file);
   const PointCloud cloud = ReadPlyPointCloud(fused);
   if (cloud.size() == 0)
     throw Error("fusion produced no points", "no depth was consistent across enough views",

@@ -62,7 +62,7 @@ const StageTable& PipelineStages() {
        RunKeypoints2dStage},
       {"mvs", 1, {"undistort", "keypoints2d"}, {"dense/stereo"}, RunMvsStage},
       {"fusion",
-       1,
+       2,
        {"undistort", "mvs"},
        {"dense/fused.ply", "dense/fused.ply.vis"},
        RunFusionStage},

@@ -135,14 +135,28 @@ void UndistortImages(const std::filesystem::path& image_dir, const std::filesyst
 }
 
 void FuseDepthMaps(const std::filesystem::path& dense_dir, const std::filesystem::path& output_ply,
-                   const FusionOptions& o, int threads, const std::filesystem::path& log_file) {
-  RunColmap({"stereo_fusion", "--workspace_path", dense_dir.string(), "--workspace_format",
-             "COLMAP", "--input_type", EnumToString(o.input_type), "--output_type", "PLY",
-             "--output_path", output_ply.string(), "--StereoFusion.num_threads",
-             std::to_string(threads), "--StereoFusion.min_num_pixels",
-             std::to_string(o.min_num_pixels), "--StereoFusion.max_reproj_error",
-             Num(o.max_reproj_error), "--StereoFusion.max_depth_error", Num(o.max_depth_error),
-             "--StereoFusion.max_normal_error", Num(o.max_normal_error)},
+                   const FusionOptions& o, const std::filesystem::path& log_file) {
+  RunColmap({"stereo_fusion",
+             "--workspace_path",
+             dense_dir.string(),
+             "--workspace_format",
+             "COLMAP",
+             "--input_type",
+             EnumToString(o.input_type),
+             "--output_type",
+             "PLY",
+             "--output_path",
+             output_ply.string(),
+             "--StereoFusion.num_threads",
+             "1",
+             "--StereoFusion.min_num_pixels",
+             std::to_string(o.min_num_pixels),
+             "--StereoFusion.max_reproj_error",
+             Num(o.max_reproj_error),
+             "--StereoFusion.max_depth_error",
+             Num(o.max_depth_error),
+             "--StereoFusion.max_normal_error",
+             Num(o.max_normal_error)},
             "see the log; the depth maps may be empty (too little texture on the hand?)", log_file);
 }
 

@@ -89,8 +89,9 @@ echo "cached run: $(/usr/bin/python3 -c "print(round($(date +%s.%N) - $start, 2)
 check "second run is all cached" test "$(stage_lines "$tmp/run2.log" | tr ' ' '\n' | grep -c '=ran$')" -eq 0
 check "second run lists the cached stages" test "$(stage_lines "$tmp/run2.log" | tr ' ' '\n' | grep -c '=cached$')" -ge 14
 
-# 2b. Reproducible: matching and sfm once more give the same matches and the same model, byte for
-# byte (COLMAP's own matcher and a multi-threaded Ceres did not).
+# 2b. Reproducible: everything from matching on, run again, gives the same matches, model, cloud and
+# glb, byte for byte (COLMAP's own matcher, a multi-threaded Ceres and a multi-threaded fusion did
+# not; neither did the descriptors of SIFT features on the bottom border).
 pair_tables() {  # a digest of the matches and two-view geometries of a COLMAP database
   /usr/bin/python3 -c "import sqlite3,sys,hashlib; db=sqlite3.connect(sys.argv[1]); h=hashlib.md5()
 for t in ('matches', 'two_view_geometries'):
@@ -98,12 +99,14 @@ for t in ('matches', 'two_view_geometries'):
 print(h.hexdigest())" "$1"
 }
 matches_before=$(pair_tables "$ws/colmap/database.db")
-mkdir "$tmp/sparse_before" && cp "$ws/sparse/"* "$tmp/sparse_before/"
-"$handrig" run-pipeline "$sample" -w "$ws" -c "$cfg" --from matching --to sfm >"$tmp/run2b.log" 2>&1
-check "matching and sfm again exit 0" test $? -eq 0
-check "matching again: the same matches and verified pairs" \
+mkdir "$tmp/before" && cp -r "$ws/sparse" "$ws/dense/fused.ply" "$ws/out/hand.glb" "$tmp/before/"
+"$handrig" run-pipeline "$sample" -w "$ws" -c "$cfg" --from matching >"$tmp/run2b.log" 2>&1
+check "a run from matching on exits 0" test $? -eq 0
+check "run again: the same matches and verified pairs" \
   test "$(pair_tables "$ws/colmap/database.db")" = "$matches_before"
-check "sfm again: the same sparse model, byte for byte" diff -r "$tmp/sparse_before" "$ws/sparse"
+check "run again: the same sparse model" diff -r "$tmp/before/sparse" "$ws/sparse"
+check "run again: the same fused cloud" cmp -s "$tmp/before/fused.ply" "$ws/dense/fused.ply"
+check "run again: the same glb" cmp -s "$tmp/before/hand.glb" "$ws/out/hand.glb"
 
 # 3. A matching option re-runs matching and what follows (up to undistort here), nothing before.
 "$handrig" run-pipeline -w "$ws" --set matching.max_ratio=0.75 --to undistort >"$tmp/run3.log" 2>&1

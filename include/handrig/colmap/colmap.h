@@ -171,8 +171,10 @@ void UndistortImages(const std::filesystem::path& image_dir, const std::filesyst
                      const std::filesystem::path& log_file);
 
 // Runs `colmap stereo_fusion` on a dense workspace (images/, sparse/, stereo/ with depth and
-// normal maps and fusion.cfg) and writes the fused cloud to output_ply (+ output_ply.vis).
+// normal maps and fusion.cfg) and writes the fused cloud to output_ply (+ output_ply.vis). On one
+// thread: COLMAP's fusion threads share which pixels are taken, so on two the cloud changes from
+// run to run (on one it is the same every time; the sample: 4.0 -> 5.6 s).
 void FuseDepthMaps(const std::filesystem::path& dense_dir, const std::filesystem::path& output_ply,
-                   const FusionOptions& options, int threads, const std::filesystem::path& log_file);
+                   const FusionOptions& options, const std::filesystem::path& log_file);
 
 }  // namespace handrig
