@@ -36,9 +36,15 @@ TEST(MatchDatabase, RoundTrip) {
   g.inliers = {{0, 1}, {2, 0}};
   data.pairs.push_back(g);
 
+  SiftDescriptors descriptors(2, 128);
+  for (int k = 0; k < 128; ++k)
+    descriptors(0, k) = static_cast<uint8_t>(k), descriptors(1, k) = static_cast<uint8_t>(255 - k);
+
   const auto path = TempPath("roundtrip.db");
   WriteMatchDatabase(path, data);
+  WriteSiftDescriptors(path, {{2, descriptors}});
   const MatchDatabase read = ReadMatchDatabase(path);
+  const std::map<uint32_t, SiftDescriptors> read_descriptors = ReadSiftDescriptors(path);
   std::filesystem::remove(path);
 
   ASSERT_EQ(read.cameras.size(), 1u);
@@ -60,6 +66,8 @@ TEST(MatchDatabase, RoundTrip) {
   EXPECT_EQ(r.F, g.F);
   EXPECT_EQ(r.E, g.E);
   EXPECT_EQ(r.inliers, g.inliers);
+  ASSERT_EQ(read_descriptors.size(), 1u);  // images without descriptors have none
+  EXPECT_EQ(read_descriptors.at(2), descriptors);
 }
 
 TEST(MatchDatabase, PairIdIsColmaps) {

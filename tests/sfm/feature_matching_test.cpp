@@ -3,12 +3,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <filesystem>
 #include <numeric>
 #include <random>
 
 #include "handrig/core/error.h"
-#include "handrig/sfm/database.h"
 
 namespace handrig {
 namespace {
@@ -130,60 +128,22 @@ TEST(SiftMatchOptions, RefusesARatioOutsideZeroOne) {
   EXPECT_THROW(o.Check(), InputError);
 }
 
-TEST(MatchingPairs, ExhaustiveAndSequentialAsColmap) {
-  using Pairs = std::vector<std::pair<int, int>>;
-  EXPECT_EQ(ExhaustivePairs(4), (Pairs{{0, 1}, {0, 2}, {0, 3}, {1, 2}, {1, 3}, {2, 3}}));
-  EXPECT_TRUE(ExhaustivePairs(1).empty());
-  // overlap 3: the next 3 images, and with quadratic also 1, 2, 4 ahead.
-  EXPECT_EQ(SequentialPairs(6, 3, false), (Pairs{{0, 1},
-                                                 {0, 2},
-                                                 {0, 3},
-                                                 {1, 2},
-                                                 {1, 3},
-                                                 {1, 4},
-                                                 {2, 3},
-                                                 {2, 4},
-                                                 {2, 5},
-                                                 {3, 4},
-                                                 {3, 5},
-                                                 {4, 5}}));
-  EXPECT_EQ(SequentialPairs(6, 3, true), (Pairs{{0, 1},
-                                                {0, 2},
-                                                {0, 3},
-                                                {0, 4},
-                                                {1, 2},
-                                                {1, 3},
-                                                {1, 4},
-                                                {1, 5},
-                                                {2, 3},
-                                                {2, 4},
-                                                {2, 5},
-                                                {3, 4},
-                                                {3, 5},
-                                                {4, 5}}));
+// Image i paired with each image of ahead[i].
+std::vector<std::pair<int, int>> PairsAhead(const std::vector<std::vector<int>>& ahead) {
+  std::vector<std::pair<int, int>> pairs;
+  for (size_t i = 0; i < ahead.size(); ++i)
+    for (int j : ahead[i]) pairs.emplace_back(static_cast<int>(i), j);
+  return pairs;
 }
 
-TEST(SiftDescriptorsInTheDatabase, RoundTrip) {
-  MatchDatabase data;
-  Camera camera;
-  camera.id = 1;
-  camera.model = CameraModel::kSimpleRadial;
-  camera.width = 640;
-  camera.height = 480;
-  camera.params = {500, 320, 240, 0};
-  data.cameras[1] = camera;
-  data.images[1] = {1, 1, "a.jpg", {{1, 2}, {3, 4}}};
-  data.images[2] = {2, 1, "b.jpg", {}};
-  const auto path = std::filesystem::temp_directory_path() / "handrig_sfm_descriptors.db";
-  WriteMatchDatabase(path, data);
-  SiftDescriptors d(2, 128);
-  for (int k = 0; k < 128; ++k)
-    d(0, k) = static_cast<uint8_t>(k), d(1, k) = static_cast<uint8_t>(255 - k);
-  WriteSiftDescriptors(path, {{1, d}});
-  const std::map<uint32_t, SiftDescriptors> read = ReadSiftDescriptors(path);
-  std::filesystem::remove(path);
-  ASSERT_EQ(read.size(), 1u);
-  EXPECT_EQ(read.at(1), d);
+TEST(MatchingPairs, ExhaustiveAndSequentialAsColmap) {
+  EXPECT_EQ(ExhaustivePairs(4), PairsAhead({{1, 2, 3}, {2, 3}, {3}}));
+  EXPECT_TRUE(ExhaustivePairs(1).empty());
+  // overlap 3: the next 3 images, and with quadratic also those 1, 2 and 4 ahead.
+  EXPECT_EQ(SequentialPairs(6, 3, false),
+            PairsAhead({{1, 2, 3}, {2, 3, 4}, {3, 4, 5}, {4, 5}, {5}}));
+  EXPECT_EQ(SequentialPairs(6, 3, true),
+            PairsAhead({{1, 2, 3, 4}, {2, 3, 4, 5}, {3, 4, 5}, {4, 5}, {5}}));
 }
 
 }  // namespace
