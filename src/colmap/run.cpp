@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cctype>
 #include <fstream>
 
 #include "handrig/colmap/colmap.h"
@@ -69,6 +70,10 @@ void VerifyMatches(const std::filesystem::path& database, const std::vector<Pair
   {
     std::ofstream out(match_list);
     for (const PairMatches& p : pairs) {
+      for (const std::string* name : {&p.name1, &p.name2})
+        HR_CHECK(std::none_of(name->begin(), name->end(),
+                              [](unsigned char c) { return std::isspace(c); }),
+                 "image name with whitespace in a COLMAP match list: " + *name);
       out << p.name1 << ' ' << p.name2 << '\n';
       for (const auto& [i1, i2] : p.matches) out << i1 << ' ' << i2 << '\n';
       out << '\n';

@@ -145,7 +145,8 @@ void MatchFeatures(const std::filesystem::path& database, int num_images,
 
 // Putative matches of one image pair: (keypoint index in image 1, keypoint index in image 2).
 struct PairMatches {
-  std::string name1, name2;  // image names as in the database
+  std::string name1, name2;  // image names as in the database, without whitespace (ingest's are
+                             // [A-Za-z0-9._-]: the match list is split at whitespace)
   std::vector<std::pair<uint32_t, uint32_t>> matches;
 };
 
