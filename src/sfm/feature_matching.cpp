@@ -5,45 +5,56 @@
 #include <set>
 
 #include "handrig/core/error.h"
+#include "sift_dots.h"
 
 namespace handrig {
 
 namespace {
 
-// Dynamic columns: with 128 fixed, GCC 12 warns about an impossible loop inside Eigen's product.
-using FloatRows = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+using sfm_detail::kSiftDims;
 
-// The two largest (normalised) dot products of one descriptor with the other image's, and where
-// the largest is.
+// Descriptors are ranked by their Euclidean distance, as FLANN ranks them in COLMAP's CPU matcher,
+// through the dot product that two rows of norm 512 at that distance would have, doubled to stay
+// an integer: 2 (512^2 - |a - b|^2 / 2) = 2 a.b - |a|^2 - |b|^2 + 2 * 512^2. (The rows' norms are
+// not exactly 512: SIFT values are rounded and clamped at 255.)
+constexpr int32_t kTwiceUnitDot = 2 * 512 * 512;
+
+// The two largest such products of one descriptor with the other image's, and where the largest
+// is.
 struct BestTwo {
-  float best = 0, second = 0;  // as COLMAP: a dot product <= 0 is never a match
+  int32_t best = 0, second = 0;  // as COLMAP: a product <= 0 is never a match
   int index = -1;
-  void Offer(float dot, int i) {
-    if (dot > best) {
-      second = best, best = dot, index = i;
-    } else if (dot > second) {
-      second = dot;
+  void Offer(int32_t twice_dot, int i) {
+    if (twice_dot > best) {
+      second = best, best = twice_dot, index = i;
+    } else if (twice_dot > second) {
+      second = twice_dot;
     }
   }
 };
 
-// Descriptors are ranked by their Euclidean distance, as FLANN ranks them in COLMAP's CPU matcher,
-// through the dot product that two rows of norm 512 at that distance would have:
-// 512^2 - |a - b|^2 / 2 = a.b - |a|^2 / 2 - |b|^2 / 2 + 512^2. (The rows' norms are not exactly
-// 512: SIFT values are rounded and clamped at 255.) Every term is an integer or a half below
-// 2^24, so float computes it exactly.
-constexpr float kUnitDot = 512.0f * 512.0f;
-
 // COLMAP's test on the angles between the unit descriptors.
 int AcceptedIndex(const BestTwo& b, const SiftMatchOptions& o) {
-  constexpr float kDotToCos = 1.0f / kUnitDot;
   if (b.index < 0) return -1;
-  const double best = std::acos(std::min(b.best * kDotToCos, 1.0f));
+  const double best = std::acos(std::min(1.0, static_cast<double>(b.best) / kTwiceUnitDot));
   if (best > o.max_distance) return -1;
-  const double second = std::acos(std::min(b.second * kDotToCos, 1.0f));
+  const double second = std::acos(std::min(1.0, static_cast<double>(b.second) / kTwiceUnitDot));
   // >= (not >) as COLMAP, so that two equally good candidates reject the match.
   if (best >= o.max_ratio * second) return -1;
   return b.index;
+}
+
+// Rows [r0, r0 + n) of d widened to int16 (the dot-product kernel's input) and their squared norms.
+void Widen(const SiftDescriptors& d, Eigen::Index r0, Eigen::Index n, std::vector<int16_t>* rows,
+           std::vector<int32_t>* squared_norms) {
+  rows->resize(static_cast<size_t>(n) * kSiftDims);
+  squared_norms->assign(n, 0);
+  for (Eigen::Index r = 0; r < n; ++r)
+    for (int k = 0; k < kSiftDims; ++k) {
+      const int16_t v = d(r0 + r, k);
+      (*rows)[r * kSiftDims + k] = v;
+      (*squared_norms)[r] += v * v;
+    }
 }
 
 }  // namespace
@@ -61,20 +72,21 @@ std::vector<std::pair<uint32_t, uint32_t>> MatchSiftDescriptors(const SiftDescri
                                                                 const SiftMatchOptions& options) {
   std::vector<std::pair<uint32_t, uint32_t>> matches;
   if (a.rows() == 0 || b.rows() == 0) return matches;
-  const FloatRows fb = b.cast<float>();
-  const Eigen::VectorXf half_norm_b = 0.5f * fb.rowwise().squaredNorm();
+  std::vector<int16_t> rows_a, rows_b;
+  std::vector<int32_t> norms_a, norms_b;
+  Widen(b, 0, b.rows(), &rows_b, &norms_b);
   std::vector<BestTwo> of_a(a.rows()), of_b(b.rows());
-  // Rows of a in blocks, so that the dot products of 16 k x 16 k features never need 1 GB.
-  constexpr int kBlock = 512;
-  Eigen::MatrixXf dots;
+  // Rows of a in blocks that stay in the L1 cache while all of b streams past them.
+  constexpr int kBlock = 64;
+  std::vector<int32_t> dots;
   for (Eigen::Index r0 = 0; r0 < a.rows(); r0 += kBlock) {
-    const Eigen::Index n = std::min<Eigen::Index>(kBlock, a.rows() - r0);
-    const FloatRows fa = a.middleRows(r0, n).cast<float>();
-    const Eigen::VectorXf half_norm_a = 0.5f * fa.rowwise().squaredNorm();
-    dots.noalias() = fa * fb.transpose();  // n x b.rows(), column-major
-    for (Eigen::Index j = 0; j < dots.cols(); ++j)
-      for (Eigen::Index i = 0; i < n; ++i) {
-        const float d = dots(i, j) - half_norm_a(i) - half_norm_b(j) + kUnitDot;
+    const int n = static_cast<int>(std::min<Eigen::Index>(kBlock, a.rows() - r0));
+    Widen(a, r0, n, &rows_a, &norms_a);
+    dots.resize(static_cast<size_t>(n) * b.rows());
+    sfm_detail::SiftDots(rows_a.data(), n, rows_b.data(), static_cast<int>(b.rows()), dots.data());
+    for (Eigen::Index j = 0; j < b.rows(); ++j)
+      for (int i = 0; i < n; ++i) {
+        const int32_t d = 2 * dots[j * n + i] - norms_a[i] - norms_b[j] + kTwiceUnitDot;
         of_a[r0 + i].Offer(d, static_cast<int>(j));
         of_b[j].Offer(d, static_cast<int>(r0 + i));
       }

@@ -6,9 +6,9 @@
 //
 // Deterministic: COLMAP 3.8's CPU matcher (FLANN trees built from rand(), which its worker
 // threads reseed at unpredictable moments) gives a slightly different set of matches on every
-// run, even on one thread. Here the dot products of the uint8 descriptors are sums of integers
-// below 2^24, so float arithmetic computes them exactly in any order, and the same descriptors
-// always give the same matches.
+// run, even on one thread. Here the dot products of the uint8 descriptors are computed exactly in
+// integers (an AVX2 kernel when the CPU has it, else plain loops, with the same result), so the
+// same descriptors always give the same matches.
 #include <Eigen/Core>
 #include <cstdint>
 #include <utility>
