@@ -7,15 +7,21 @@
 
 namespace handrig::sfm_detail {
 
+namespace {
+
+int32_t Dot(const int16_t* x, const int16_t* y) {
+  int32_t s = 0;
+  for (int k = 0; k < kSiftDims; ++k) s += x[k] * y[k];
+  return s;
+}
+
+const int16_t* Row(const int16_t* rows, int r) { return rows + static_cast<size_t>(r) * kSiftDims; }
+
+}  // namespace
+
 void SiftDotsScalar(const int16_t* a, int na, const int16_t* b, int nb, int32_t* dots) {
   for (int j = 0; j < nb; ++j)
-    for (int i = 0; i < na; ++i) {
-      const int16_t* x = a + static_cast<size_t>(i) * kSiftDims;
-      const int16_t* y = b + static_cast<size_t>(j) * kSiftDims;
-      int32_t s = 0;
-      for (int k = 0; k < kSiftDims; ++k) s += x[k] * y[k];
-      dots[static_cast<size_t>(j) * na + i] = s;
-    }
+    for (int i = 0; i < na; ++i) dots[static_cast<size_t>(j) * na + i] = Dot(Row(a, i), Row(b, j));
 }
 
 #ifdef HANDRIG_SIFT_AVX2
@@ -54,18 +60,9 @@ __attribute__((target("avx2"))) void SiftDotsAvx2(const int16_t* a, int na, cons
     }
   }
   // The rows left over: the last of an odd b, the last na % 4 of a.
-  if (nb2 < nb)
-    SiftDotsScalar(a, na, b + static_cast<size_t>(nb2) * kSiftDims, 1,
-                   dots + static_cast<size_t>(nb2) * na);
-  if (na4 < na)
-    for (int j = 0; j < nb2; ++j)
-      for (int i = na4; i < na; ++i) {
-        int32_t s = 0;
-        for (int k = 0; k < kSiftDims; ++k)
-          s +=
-              a[static_cast<size_t>(i) * kSiftDims + k] * b[static_cast<size_t>(j) * kSiftDims + k];
-        dots[static_cast<size_t>(j) * na + i] = s;
-      }
+  for (int j = 0; j < nb; ++j)
+    for (int i = j < nb2 ? na4 : 0; i < na; ++i)
+      dots[static_cast<size_t>(j) * na + i] = Dot(Row(a, i), Row(b, j));
 }
 
 }  // namespace
