@@ -111,13 +111,6 @@ std::vector<int> SelectPositioningTracks(const std::vector<Track>& tracks,
   return selected;
 }
 
-// Ceres sums the cost and gradient of its threads' residuals in whatever order they finish, so on
-// more than one thread the solution differs in its last bits from run to run, and every later
-// stage with it (the undistorted JPEGs, masks, meshes). On one thread, with the blocks in
-// arrays (positioning.cpp, reconstruction.cpp), the same matches always give the same model, and
-// on problems of this size it is even faster (spread25, whole sfm stage: 17.8 -> 14.9 s).
-constexpr int kCeresThreads = 1;
-
 // Global positioning of the selected tracks; fills recon->poses and recon->points.
 void PositionCameras(const std::vector<Track>& tracks, const std::vector<int>& selected,
                      const std::map<uint32_t, Eigen::Matrix3d>& rotations,
@@ -135,7 +128,6 @@ void PositionCameras(const std::vector<Track>& tracks, const std::vector<int>& s
   }
   GlobalPositioningOptions gp;
   gp.seed = static_cast<unsigned>(options.seed);
-  gp.threads = kCeresThreads;
   const GlobalPositioningResult result = SolveGlobalPositions(rotations, bearings, gp);
   if (!result.usable || result.centres.empty())
     throw Error("global positioning failed", "Ceres found no usable solution",
@@ -224,7 +216,6 @@ void RefineReconstruction(const std::vector<Track>& tracks,
   BundleAdjustmentOptions fixed;
   fixed.refine_focal = fixed.refine_distortion = fixed.refine_principal_point = false;
   fixed.max_iterations = options.ba_max_iterations;
-  fixed.threads = kCeresThreads;
   TriangulationOptions tri;
   tri.max_reprojection_px = options.max_reprojection_error_px;
   tri.min_angle_deg = options.min_triangulation_angle_deg;

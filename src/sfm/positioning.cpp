@@ -81,7 +81,7 @@ GlobalPositioningResult SolveGlobalPositions(const std::map<uint32_t, Eigen::Mat
   solver.linear_solver_type = ceres::SPARSE_SCHUR;
   solver.linear_solver_ordering.reset(ordering);
   solver.max_num_iterations = options.max_iterations;
-  solver.num_threads = options.threads;
+  solver.num_threads = 1;  // reproducible: see BundleAdjust (reconstruction.cpp)
   solver.function_tolerance = 1e-8;
   solver.parameter_tolerance = 1e-10;
   ceres::Solver::Summary summary;

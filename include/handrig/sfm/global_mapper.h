@@ -81,8 +81,8 @@ struct GlobalMapperResult {
 
 // Throws Error when the database holds no usable pair at all. A reconstruction that is built but
 // fails its self-checks is returned with summary.checks_passed = false.
-// threads: for the relative poses of the pairs. The model is the same for any thread count and on
-// every run.
+// threads: for the relative poses of the pairs (the Ceres solves run on one thread). The model is
+// the same for any thread count and on every run.
 GlobalMapperResult RunGlobalMapper(const MatchDatabase& database,
                                    const GlobalMapperOptions& options, bool refine_principal_point,
                                    int threads);

@@ -24,7 +24,6 @@ struct GlobalPositioningOptions {
   int max_iterations = 200;      // Levenberg-Marquardt iterations
   double init_extent = 100;      // random initial positions are uniform in [-extent, extent]^3
   unsigned seed = 1;             // of the random initialisation
-  int threads = 1;
 };
 
 struct GlobalPositioningResult {

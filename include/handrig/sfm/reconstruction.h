@@ -38,7 +38,6 @@ struct BundleAdjustmentOptions {
   bool refine_principal_point = false;
   double huber_px = 1;  // Huber loss scale on the reprojection residual, pixels
   int max_iterations = 50;
-  int threads = 1;
 };
 
 struct BundleAdjustmentReport {
