@@ -167,33 +167,89 @@ std::optional<Eigen::Vector3d> CentreInCrossSection(
   return p;
 }
 
+// The lateral offset from p, within a quarter of a finger's width either way (MediaPipe places
+// joints across a finger within 1-3 mm; the groove to a neighbour is half a width away), of the
+// highest point of the back of the fingers, where rays from inside along `dorsal` leave the mesh
+// (less than a width away), refined by a parabola: touching fingers are one solid in the mesh, but
+// the back of each finger is still a ridge over its axis. 0 when the highest point is at the end of
+// the search (no ridge: a smoothed-over mesh, a slope).
+double RidgeOffset(const MeshProbe& probe, const Eigen::Vector3d& p, const Eigen::Vector3d& lateral,
+                   const Eigen::Vector3d& dorsal, double width, const CentringParams& params) {
+  constexpr int kSteps = 6;  // each way
+  const double spacing = 0.25 * width / kSteps;
+  std::array<double, 2 * kSteps + 1> height;
+  for (int k = -kSteps; k <= kSteps; ++k) {
+    const RayHit back = probe.First(p + k * spacing * lateral, dorsal, 0, params.max_dist);
+    const bool leaves =
+        back.hit() && back.normal.cast<double>().dot(dorsal) > 0 && back.distance < width;
+    height[k + kSteps] = leaves ? back.distance : -std::numeric_limits<double>::infinity();
+  }
+  const int best = std::max_element(height.begin(), height.end()) - height.begin();
+  if (best == 0 || best == 2 * kSteps || !std::isfinite(height[best - 1]) ||
+      !std::isfinite(height[best + 1]))
+    return 0;
+  const double h0 = height[best - 1], h1 = height[best], h2 = height[best + 1];
+  const double curvature = h0 - 2 * h1 + h2;  // <= 0 at a maximum
+  const double vertex = curvature < 0 ? 0.5 * (h0 - h2) / curvature : 0;
+  return (best - kSteps + vertex) * spacing;
+}
+
 // Moves p to the centre of a finger's cross-section perpendicular to `axis` from the surfaces a
 // capture sees: laterally, the midpoint of the chord across the finger's width; dorsally, half
 // that width below the back of the finger (a finger's cross-section at a joint is about as deep
 // as it is wide). A hand photographed on a table never shows its palmar side: there the mesh is
 // the visual hull's or the table cut's guess and the full cross-section's centre sinks toward
 // the palm (measured 3-5 mm on hand24). Fingers that touch (a fist, a curled hand's fingers side
-// by side) are one solid in the mesh: a chord across them is wider than a finger, and the joint
-// is not centred (nullopt).
+// by side) are one solid in the mesh: a chord across them is wider than a finger. There the
+// finger's width is `touching_width` (the spacing of the neighbour it touches; 0: unknown): the
+// joint moves under the ridge of the finger's back near it (else keeps its detected lateral
+// place) and to half that width below the back, and `*depth_only` is set; with no width it is not
+// centred (nullopt).
 std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, Eigen::Vector3d p,
                                                         const Eigen::Vector3d& axis,
                                                         const Eigen::Vector3d& dorsal_hint,
-                                                        const CentringParams& params) {
+                                                        double touching_width,
+                                                        const CentringParams& params,
+                                                        bool* depth_only) {
   const Eigen::Vector3d dorsal = (dorsal_hint - dorsal_hint.dot(axis) * axis).normalized();
   const Eigen::Vector3d lateral = axis.cross(dorsal).normalized();
+  *depth_only = false;
   for (int it = 0; it < params.iterations; ++it) {
     const MeshProbe::Chord across = probe.ChordAlong(p, lateral, params.max_dist);
-    if (!across.valid || across.length > params.max_finger_width ||
-        across.length < params.min_finger_width)
-      return std::nullopt;
-    p += across.mid * lateral;
+    if (!across.valid || across.length < params.min_finger_width) return std::nullopt;
+    double width = across.length, step_lateral = across.mid;
+    if (across.length > params.max_finger_width) {
+      if (touching_width <= 0) return std::nullopt;
+      width = touching_width;
+      // Once: the ridge does not depend on the depth the search starts from.
+      step_lateral = *depth_only ? 0 : RidgeOffset(probe, p, lateral, dorsal, width, params);
+      *depth_only = true;
+    }
+    p += step_lateral * lateral;
     const RayHit back = probe.First(p, dorsal, 0, params.max_dist);
     if (!back.hit() || back.normal.cast<double>().dot(dorsal) <= 0) return std::nullopt;
-    const double step_dorsal = back.distance - 0.5 * across.length;
+    // With an assumed width, a back farther than that is not the finger's (a thumb over it).
+    if (*depth_only && back.distance > width) return std::nullopt;
+    const double step_dorsal = back.distance - 0.5 * width;
     p += step_dorsal * dorsal;
-    if (std::abs(across.mid) + std::abs(step_dorsal) < params.tolerance) break;
+    if (std::abs(step_lateral) + std::abs(step_dorsal) < params.tolerance) break;
   }
   return p;
+}
+
+// The width of finger joint j (PIP or DIP) where it touches a neighbour: the smallest distance,
+// across the finger's axis, to the same joint of an adjacent finger (two touching fingers' axes
+// lie about a finger's width apart), when it is a plausible finger width; else 0.
+double TouchingWidth(const std::array<Eigen::Vector3d, kNumHandJoints>& q, int j,
+                     const Eigen::Vector3d& axis, const CentringParams& params) {
+  const int digit = (j - 1) / 4, k = (j - 1) % 4;
+  double width = std::numeric_limits<double>::infinity();
+  for (const int neighbour : {digit - 1, digit + 1}) {
+    if (neighbour < 1 || neighbour >= kNumRigDigits) continue;
+    const Eigen::Vector3d d = q[1 + 4 * neighbour + k] - q[j];
+    width = std::min(width, (d - d.dot(axis) * axis).norm());
+  }
+  return width >= params.min_finger_width && width <= params.max_finger_width ? width : 0;
 }
 
 // Why a tip fitted to the surface (`fitted`, where the ray from the distal segment along `dir`
@@ -386,8 +442,9 @@ void SkeletonOptions::Describe(Fields& f) {
     "finger PIP/DIP centres: below_dorsal_surface (half the width under the back of the finger; "
     "for captures that never see the palm) or cross_section (all chords)");
   f("max_finger_width_hand_mm", max_finger_width_hand_mm,
-    "a chord across a finger wider than this spans a touching neighbour: the joint is not "
-    "centred and stays where detected (warning); mm at a 185 mm hand");
+    "a chord across a finger wider than this spans a touching neighbour: the joint goes under "
+    "the ridge of the finger's back, half the neighbours' spacing deep (warning); mm at a 185 mm "
+    "hand");
   f("min_finger_width_hand_mm", min_finger_width_hand_mm,
     "a chord across a finger narrower than this cuts a sliver of the mesh: the joint is not "
     "centred (warning); mm at a 185 mm hand");
@@ -518,6 +575,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     return Eigen::Vector3d(flexion_axis.cross(axis).normalized());
   };
   std::array<Eigen::Vector3d, kNumHandJoints> centred = p;
+  std::array<bool, kNumHandJoints> depth_only_joints{};  // fingers touch there
   for (int pass = 0; pass < 2; ++pass) {
     const std::array<Eigen::Vector3d, kNumHandJoints> current = centred;
     for (int j = 0; j < kNumHandJoints; ++j) {
@@ -526,9 +584,12 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
       const bool below_dorsal = options.finger_centring == FingerCentring::kBelowDorsalSurface;
       const bool finger_phalanx = j > 4 && !in_palm;  // finger PIP, DIP
       const Eigen::Vector3d axis = axis_at(current, j);
+      bool depth_only = false;
       const std::optional<Eigen::Vector3d> c =
           below_dorsal && finger_phalanx
-              ? CentreBelowDorsalSurface(probe, current[j], axis, finger_dorsal(axis), params)
+              ? CentreBelowDorsalSurface(probe, current[j], axis, finger_dorsal(axis),
+                                         TouchingWidth(current, j, axis, params), params,
+                                         &depth_only)
               : CentreInCrossSection(probe, current[j], axis, params,
                                      in_palm ? std::optional<Eigen::Vector3d>(
                                                    (dorsal - dorsal.dot(axis) * axis).normalized())
@@ -536,9 +597,11 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
       if (c && (*c - p[j]).norm() <= max_shift && probe.Inside(*c)) {
         centred[j] = *c;
         if (detected[j]) source[j] = RigJointSource::kCentred;
+        depth_only_joints[j] = depth_only;
       } else if (pass == 1) {
         centred[j] = p[j];
         if (detected[j]) source[j] = RigJointSource::kDetected;
+        depth_only_joints[j] = false;
       }
     }
   }
@@ -581,6 +644,16 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
           "joint {} could not be centred inside the mesh{}; kept where "
           "detected",
           RigJointName(RigJointFromDetected(j)), probe.Inside(p[j]) ? "" : " (it lies outside)"));
+
+  std::string touching;
+  for (int j = 0; j < kNumHandJoints; ++j)
+    if (depth_only_joints[j] && source[j] == RigJointSource::kCentred)
+      touching +=
+          (touching.empty() ? "" : ", ") + std::string(RigJointName(RigJointFromDetected(j)));
+  if (!touching.empty())
+    warnings.push_back(fmt::format(
+        "fingers touch at {}: centred below the back of the finger, laterally kept where detected",
+        touching));
 
   PlaceAlongDigits(options, mm, source, &centred);
 

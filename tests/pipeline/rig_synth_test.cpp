@@ -21,6 +21,7 @@
 #include "handrig/core/files.h"
 #include "handrig/core/subprocess.h"
 #include "handrig/core/threads.h"
+#include "handrig/geometry/marching_cubes.h"
 #include "handrig/geometry/mesh_distance.h"
 #include "handrig/geometry/raycast.h"
 #include "handrig/gltf/export.h"
@@ -303,6 +304,45 @@ TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
     EXPECT_LT(mean, 0.002) << EnumToString(pose);
     EXPECT_LT(worst, 0.005) << EnumToString(pose);
   }
+}
+
+// Fingers that touch are one solid in a reconstructed mesh (flat25L: a chord across any PIP or
+// DIP spans its neighbours). The generator's flat hand has its fingers side by side and fused
+// like that; each joint is detected 4 mm toward the back of its finger (where keypoints3d lands on
+// the visible skin) and 2.5 mm toward the little finger. The finger joints go back under the
+// ridge of the finger's back, half the neighbours' spacing below it. The generator's neighbouring
+// fingers overlap a little (their spacing is up to 4 mm less than their widths), so the centres
+// stay 1-2 mm dorsal of the axes.
+TEST(RigSynth, TouchingFingersAreCentredUnderTheirRidges) {
+  constexpr double kDorsalOffsetM = 0.004, kLateralOffsetM = 0.0025;
+  const HandSkeleton skeleton = BuildSkeleton(HandPose::kFlat);
+  const HandSurface surface(skeleton);
+  TriangleMesh mesh = MarchingCubes([&](const Eigen::Vector3d &p) { return surface.Distance(p); },
+                                    surface.Bounds(), 1.0);
+  for (Eigen::Vector3f &v : mesh.vertices) v *= 1e-3f;
+  HandJoints3d detected;
+  detected.side = Handedness::kRight;
+  for (int d = 0; d < kNumHandJoints; ++d) {
+    detected.position[d] = 1e-3 * skeleton.joints[d] + kDorsalOffsetM * skeleton.dorsal[d] +
+                           kLateralOffsetM * Eigen::Vector3d::UnitX();
+    detected.confidence[d] = 1;
+  }
+  const Skeleton s = BuildRigSkeleton(detected, mesh, {});
+  double dorsal_error = 0;  // mean over the 8 finger PIPs and DIPs
+  for (int digit = 1; digit < kNumRigDigits; ++digit)
+    for (int k = 1; k <= 2; ++k) {  // PIP, DIP
+      const int d = 1 + 4 * digit + k, r = RigJointFromDetected(d);
+      const Eigen::Vector3d error = s.position[r] - 1e-3 * skeleton.joints[d];
+      std::printf("%s: %s, %.2f mm from the joint (%.2f dorsal, %.2f lateral)\n", RigJointName(r),
+                  std::string(EnumToString(s.source[r])).c_str(), 1e3 * error.norm(),
+                  1e3 * error.dot(skeleton.dorsal[d]), 1e3 * error.x());
+      EXPECT_EQ(s.source[r], RigJointSource::kCentred) << RigJointName(r);
+      EXPECT_LT(std::abs(error.x()), 0.001) << RigJointName(r);
+      EXPECT_LT(std::abs(error.dot(skeleton.dorsal[d])), 0.003) << RigJointName(r);
+      dorsal_error += std::abs(error.dot(skeleton.dorsal[d])) / 8;
+    }
+  EXPECT_LT(dorsal_error, 0.0015);
+  for (const std::string &w : s.warnings) std::printf("  warning: %s\n", w.c_str());
 }
 
 // The curl pose's flexion as the skeleton measures it, against the spread pose's (the

@@ -111,7 +111,8 @@ struct SkeletonOptions {
   // of the finger (the palmar side of a hand on a table is never seen), or in the full section.
   FingerCentring finger_centring = FingerCentring::kBelowDorsalSurface;
   // Adult fingers are 16-23 mm wide at the PIP joint (0.09-0.12 of the hand length): a wider
-  // chord across a finger spans a touching neighbour.
+  // chord across a finger spans a touching neighbour. Such a joint is centred under the ridge of
+  // the finger's back, half the spacing to its neighbour below it.
   double max_finger_width_hand_mm = 28;
   // ... and at the DIP at least 13 mm (0.07): a much narrower chord cuts a sliver of the mesh (a
   // curled fingertip no camera saw, partly carved away), not the finger's cross-section.
