@@ -266,6 +266,12 @@ std::string WhyTipFitIsRefused(const RayHit& hit, const Eigen::Vector3d& dir,
                                double mm) {
   if (!hit.hit() || hit.normal.cast<double>().dot(dir) <= 0)
     return "no fingertip surface found beyond the distal joint";
+  // A ray along the finger leaves its rounded end within 60 degrees of the normal unless it runs
+  // within 0.13 radii of the finger's side (sin 60 = 0.87): a steeper exit is through the side.
+  constexpr double kCosMaxExitAngle = 0.5;
+  if (hit.normal.cast<double>().dot(dir) < kCosMaxExitAngle)
+    return "the distal segment leaves the mesh through its side, not its end (is the fingertip "
+           "missing from the mesh?)";
   if ((fitted - t0).norm() > max_shift)
     return "no fingertip surface found near the detected tip (it touches the palm or a finger?)";
   const double shortfall = (t0 - dip).norm() - (fitted - dip).norm();

@@ -181,6 +181,25 @@ TEST(BuildRigSkeleton, AFingertipTheMeshLacksKeepsItsDetectedTip) {
     EXPECT_EQ(s.source[RigJointFromDetected(d)], RigJointSource::kFitted) << d;
 }
 
+// curl50's index finger: the mesh lacks the curled fingertip (cut 4 mm past the DIP) and the
+// detector puts the tip short and off the finger's line (half the distal bone, 15 degrees off).
+// The ray along that line leaves the stub through its side at a grazing angle, 8 mm from the
+// fingertip; fitted there the tip would be 16 mm off, so the detection is kept.
+TEST(BuildRigSkeleton, ATipRayLeavingThroughTheFingersSideIsNotFitted) {
+  const HandJoints3d gt = SampleJoints();
+  HandJoints3d joints = gt;
+  const Eigen::Vector3d dip = gt.position[7], distal = gt.position[8] - dip;
+  const Eigen::Vector3d across = distal.cross(Eigen::Vector3d::UnitZ()).normalized();
+  joints.position[8] = dip + 0.5 * (Eigen::AngleAxisd(15 * M_PI / 180, across) * distal);
+  const Skeleton s = BuildRigSkeleton(joints, WithoutIndexFingertip(gt, 0.004), {});
+  const int tip = RigJointFromDetected(8);
+  EXPECT_EQ(s.source[tip], RigJointSource::kDetected);
+  EXPECT_LT((s.position[tip] - joints.position[8]).norm(), 1e-9);
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+    return w.rfind("index tip: the distal segment leaves the mesh through its side", 0) == 0;
+  }));
+}
+
 TEST(BuildRigSkeleton, AJointOnASliverOfMeshIsNotCentred) {
   // The index finger squeezed to 0.3 of its width (16 -> 5 mm) for 8 mm either side of its DIP:
   // a chord that narrow is not a finger's cross-section (the mesh of a curled fingertip that
