@@ -53,7 +53,7 @@ const StageTable& PipelineStages() {
       {"ingest", 1, {}, {"images", "images.json"}, RunIngestStage, /*reads_photos=*/true},
       {"features", 2, {"ingest"}, {"colmap/features.db"}, RunFeaturesStage},
       {"matching", 2, {"ingest", "features"}, {"colmap/database.db"}, RunMatchingStage},
-      {"sfm", 2, {"ingest", "matching"}, {"sparse"}, RunSfmStage},
+      {"sfm", 3, {"ingest", "matching"}, {"sparse"}, RunSfmStage},
       {"undistort", 1, {"ingest", "sfm"}, {"dense/images", "dense/sparse"}, RunUndistortStage},
       {"keypoints2d",
        1,

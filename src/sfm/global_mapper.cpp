@@ -159,11 +159,16 @@ void LogStep(const char* step, const Reconstruction& recon) {
                 MeanReprojectionErrorPx(recon));
 }
 
-// Unregisters images with fewer than min_points observations, removing their observations.
-void DropWeakImages(int min_points, const TriangulationOptions& tri, Reconstruction* recon) {
+// Unregisters images with fewer than min_points observations, removing their observations;
+// returns their ids.
+std::vector<uint32_t> DropWeakImages(int min_points, const TriangulationOptions& tri,
+                                     Reconstruction* recon) {
+  std::vector<uint32_t> dropped;
   for (const auto& [id, n] : ObservationsPerImage(*recon))
-    if (n < min_points) recon->poses.erase(id);
+    if (n < min_points) dropped.push_back(id);
+  for (uint32_t id : dropped) recon->poses.erase(id);
   FilterPoints(tri, recon);
+  return dropped;
 }
 
 // Registered images whose rotation moved more than max_deg away from its averaged global rotation
@@ -180,17 +185,19 @@ std::vector<uint32_t> DriftedImages(const Reconstruction& recon,
   return drifted;
 }
 
-// Unregisters the drifted images, then places each again with its averaged rotation and the
+// Unregisters the drifted images, then places each of them and of the `weak` images (dropped
+// with too few points: the positioning put them far off) again with its averaged rotation and the
 // centre most of its correspondences with the others' points agree on. Returns how many were
 // placed again.
-int RelocaliseDriftedImages(const std::vector<Track>& tracks,
-                            const std::map<uint32_t, Eigen::Matrix3d>& rotations,
-                            const GlobalMapperOptions& options, const TriangulationOptions& tri,
-                            Reconstruction* recon, std::vector<uint32_t>* drifted) {
+int RelocaliseImages(const std::vector<Track>& tracks,
+                     const std::map<uint32_t, Eigen::Matrix3d>& rotations,
+                     const GlobalMapperOptions& options, const TriangulationOptions& tri,
+                     const std::vector<uint32_t>& weak, Reconstruction* recon,
+                     std::vector<uint32_t>* drifted) {
   // The positioning starts from the averaged rotations and the adjustment holds one pose fixed,
   // so the adjusted model keeps the averaged rotations' frame.
   *drifted = DriftedImages(*recon, rotations, options.max_rotation_error_deg);
-  if (drifted->empty()) return 0;
+  if (drifted->empty() && weak.empty()) return 0;
   for (uint32_t id : *drifted) recon->poses.erase(id);
   FilterPoints(tri, recon);
   LocalisationOptions loc;
@@ -198,16 +205,18 @@ int RelocaliseDriftedImages(const std::vector<Track>& tracks,
   loc.min_inliers = options.min_image_points;
   loc.seed = static_cast<unsigned>(options.seed);
   int placed = 0;
-  for (uint32_t id : *drifted) {
+  auto place = [&](uint32_t id, const char* why) {
     const int inliers = LocaliseWithKnownRotation(tracks, id, rotations.at(id), loc, recon);
-    spdlog::debug(
-        "global mapper: image {} drifted from its averaged rotation: {} with {} "
-        "agreeing points",
-        id, recon->poses.count(id) ? "placed again" : "left unregistered", inliers);
+    spdlog::debug("global mapper: image {} {}: {} with {} agreeing points", id, why,
+                  recon->poses.count(id) ? "placed again" : "left unregistered", inliers);
     placed += recon->poses.count(id) ? 1 : 0;
-  }
+  };
+  for (uint32_t id : *drifted) place(id, "drifted from its averaged rotation");
+  for (uint32_t id : weak) place(id, "kept too few points");
   return placed;
 }
+
+}  // namespace
 
 void RefineReconstruction(const std::vector<Track>& tracks,
                           const std::map<uint32_t, Eigen::Matrix3d>& rotations,
@@ -230,14 +239,15 @@ void RefineReconstruction(const std::vector<Track>& tracks,
     FilterPoints(loose, recon);
     LogStep("adjusted (intrinsics fixed)", *recon);
   }
-  DropWeakImages(options.min_image_points, loose, recon);
+  const std::vector<uint32_t> weak = DropWeakImages(options.min_image_points, loose, recon);
   std::vector<uint32_t> drifted;
   summary->relocalised_images =
-      RelocaliseDriftedImages(tracks, rotations, options, loose, recon, &drifted);
+      RelocaliseImages(tracks, rotations, options, loose, weak, recon, &drifted);
   summary->drifted_images = static_cast<int>(drifted.size());
+  summary->weak_images = static_cast<int>(weak.size());
   TriangulateTracks(tracks, tri, recon);
   LogStep("re-triangulated", *recon);
-  if (!drifted.empty()) {
+  if (!drifted.empty() || summary->relocalised_images > 0) {
     BundleAdjust(fixed, recon);
     FilterPoints(tri, recon);
     LogStep("adjusted with the relocalised images", *recon);
@@ -255,6 +265,8 @@ void RefineReconstruction(const std::vector<Track>& tracks,
   DropWeakImages(options.min_image_points, tri, recon);
   LogStep("final", *recon);
 }
+
+namespace {
 
 // Like COLMAP's mapper: camera centres' 10-90 % box spans 10 units, centred on its middle.
 void NormalizeScale(Reconstruction* recon) {

@@ -5,6 +5,8 @@
 #include <Eigen/Geometry>
 #include <random>
 
+#include "handrig/sfm/global_mapper.h"
+
 namespace handrig {
 namespace {
 
@@ -87,6 +89,27 @@ TEST(LocaliseWithKnownRotation, TooFewAgreeingPointsLeavesTheImageUnregistered) 
   options.min_inliers = 20;
   LocaliseWithKnownRotation(s.tracks, 8, s.truth8.rotation.toRotationMatrix(), options, &s.recon);
   EXPECT_FALSE(s.recon.poses.count(8));
+}
+
+// An image the positioning put on the far side of the scene, looking away from it (a 20-view
+// 4032 x 3024 spread capture, seed 5: the adjustment started at a cost of 5e17): the 100 points
+// it observes are behind it, the adjustment filters all its observations and drops it; it is
+// placed again with its averaged rotation, where its correspondences with the other images'
+// points agree.
+TEST(RefineReconstruction, AnImageLeftWithTooFewPointsIsPlacedAgain) {
+  Scene s = MakeScene(0, 0, 3);
+  for (int k = 0; k < 100; ++k) s.recon.points[k].track = s.tracks[k];
+  Rigid3d far_off = s.truth8;
+  far_off.translation = far_off.rotation * CameraCenter(s.truth8);  // centre at minus the true one
+  s.recon.poses[8] = far_off;
+  std::map<uint32_t, Eigen::Matrix3d> rotations;
+  for (const auto& [id, pose] : s.recon.poses) rotations[id] = pose.rotation.toRotationMatrix();
+  GlobalMapperSummary summary;
+  RefineReconstruction(s.tracks, rotations, {}, false, &s.recon, &summary);
+  EXPECT_EQ(summary.weak_images, 1);
+  EXPECT_EQ(summary.relocalised_images, 1);
+  ASSERT_TRUE(s.recon.poses.count(8));
+  EXPECT_LT((CameraCenter(s.recon.poses.at(8)) - CameraCenter(s.truth8)).norm(), 1e-3);
 }
 
 }  // namespace

@@ -8,8 +8,9 @@
 //   3. tracks by union-find (tracks.h);
 //   4. global positioning of cameras and points from random initial positions (positioning.h);
 //   5. bundle adjustment with the intrinsics fixed, filtering by reprojection error; images whose
-//      rotation left the averaged one by more than max_rotation_error_deg are placed again with
-//      the averaged rotation (LocaliseWithKnownRotation, reconstruction.h); then
+//      rotation left the averaged one by more than max_rotation_error_deg, and those left with
+//      too few points, are placed again with the averaged rotation (LocaliseWithKnownRotation,
+//      reconstruction.h); then
 //      re-triangulation of all tracks, bundle adjustment with focal and distortion refined,
 //      filtering by reprojection error and triangulation angle, and a final bundle adjustment.
 // Input: the matches database as data; output: a COLMAP SparseModel (poses cam_from_world,
@@ -21,6 +22,8 @@
 #include "handrig/core/options.h"
 #include "handrig/io/colmap_model.h"
 #include "handrig/sfm/database.h"
+#include "handrig/sfm/reconstruction.h"
+#include "handrig/sfm/tracks.h"
 
 namespace handrig {
 
@@ -61,7 +64,8 @@ struct GlobalMapperSummary {
   int inconsistent_tracks = 0;      // dropped
   int positioning_tracks = 0;
   int drifted_images = 0;      // whose adjusted rotation left the averaged one (then relocalised)
-  int relocalised_images = 0;  // of those, placed again with the averaged rotation
+  int weak_images = 0;         // left with too few points by the adjustment (then relocalised)
+  int relocalised_images = 0;  // of those two, placed again with the averaged rotation
   int registered = 0;
   int points = 0;
   double mean_reprojection_error_px = 0;
@@ -86,5 +90,14 @@ struct GlobalMapperResult {
 GlobalMapperResult RunGlobalMapper(const MatchDatabase& database,
                                    const GlobalMapperOptions& options, bool refine_principal_point,
                                    int threads);
+
+// Step 5 on a positioned model (exposed for tests): the adjustments, the relocalisation of drifted
+// and weak images with their averaged `rotations` (cam_from_world, per image id), the
+// re-triangulation of `tracks` and the final adjustments. Fills the summary's drifted_images,
+// weak_images and relocalised_images.
+void RefineReconstruction(const std::vector<Track>& tracks,
+                          const std::map<uint32_t, Eigen::Matrix3d>& rotations,
+                          const GlobalMapperOptions& options, bool refine_principal_point,
+                          Reconstruction* recon, GlobalMapperSummary* summary);
 
 }  // namespace handrig
