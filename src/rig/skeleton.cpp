@@ -328,6 +328,43 @@ void PlaceAlongDigits(const SkeletonOptions& options, double mm,
   }
 }
 
+// The digits' bases and the wrist along the bone they start, where the detection and the hand's
+// proportions agree best, as PlaceAlongDigits does for the inner joints: the detector puts them
+// toward the fingertips (on the bench's captures finger MCPs 2-13 mm, the thumb CMC 8-18 mm and
+// the wrist 8-11 mm distal of the joint centres: MediaPipe marks the base of the finger, the
+// thenar and the wrist crease), so the detected proximal phalanges, thumb metacarpal and middle
+// metacarpal come out short. A bone whose detected length is within the adults' range of its
+// share of the hand length (Buchholz 1992; one along_proportion_sd) is kept; beyond that range the
+// excess is shortened by the inverse-variance weight of the proportion against the detection, the
+// bone's far end fixed: a finger's MCP slides along its proximal phalanx (from the PIP), then the
+// wrist along the middle finger's metacarpal (from its MCP), the thumb's CMC along its metacarpal
+// (from the thumb MCP). (Without the range: spread25 2.51, flat25L 3.64 mm skeleton MPJPE against
+// 2.99 and 4.10, but joints detected where the proportions put them move too, and a third of a
+// millimetre at the thumb's CMC already folds the generator's webs at 45 degrees of flexion.)
+void PlaceDigitBases(const SkeletonOptions& options, double mm, double hand_length,
+                     std::array<Eigen::Vector3d, kNumHandJoints>* joints) {
+  if (options.along_proportion_sd_hand_mm <= 0) return;
+  const double var_detected = std::pow(options.along_detection_sd_hand_mm * mm, 2);
+  const double var_proportion = std::pow(options.along_proportion_sd_hand_mm * mm, 2);
+  const double w_proportion = var_detected / (var_detected + var_proportion);
+  const double adult_range = options.along_proportion_sd_hand_mm * mm;
+  auto& q = *joints;
+  // Moves `base` along the bone base -> end; the bone's expected ratio is that of `ratio_joint`.
+  auto slide = [&](int base, int end, int ratio_joint) {
+    const Eigen::Vector3d bone = q[base] - q[end];
+    const double length = bone.norm();
+    if (length <= 0) return;
+    const double expected = kDetectedBoneRatio[ratio_joint] * hand_length;
+    const double excess = std::max(0.0, std::abs(expected - length) - adult_range);
+    const double change = w_proportion * std::copysign(excess, expected - length);
+    q[base] = q[end] + (length + change) / length * bone;
+  };
+  for (int digit = 1; digit < kNumRigDigits; ++digit)
+    slide(Detected(digit, 0), Detected(digit, 1), Detected(digit, 1));
+  slide(0, Detected(2, 0), Detected(2, 0));
+  slide(Detected(0, 0), Detected(0, 1), Detected(0, 1));
+}
+
 // Estimated hand length from every detected bone: median of length / expected ratio.
 double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& p,
                           const std::array<bool, kNumHandJoints>& known) {
@@ -455,9 +492,11 @@ void SkeletonOptions::Describe(Fields& f) {
     "a chord across a finger narrower than this cuts a sliver of the mesh: the joint is not "
     "centred (warning); mm at a 185 mm hand");
   f("along_detection_sd_hand_mm", along_detection_sd_hand_mm,
-    "uncertainty of a detected PIP/DIP/IP along its finger; mm at a 185 mm hand");
+    "uncertainty of a detected joint along its finger (PIP/DIP/IP; the bases' excess over the "
+    "adults' range); mm at a 185 mm hand");
   f("along_proportion_sd_hand_mm", along_proportion_sd_hand_mm,
-    "uncertainty of the same joint placed by the finger's proportions (0: not used); hand mm");
+    "uncertainty of the same joint placed by the hand's proportions, and the adults' range of a "
+    "base's bone (0: neither is used); hand mm");
   f("bone_ratio_tolerance", bone_ratio_tolerance,
     "warn when a bone's length differs from the anatomical proportion by more than this fraction");
   f("max_outside_fraction", max_outside_fraction,
@@ -661,6 +700,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
         "fingers touch at {}: centred below the back of the finger, laterally kept where detected",
         touching));
 
+  PlaceDigitBases(options, mm, hand_length, &centred);
   PlaceAlongDigits(options, mm, source, &centred);
 
   // The 25 rig joints.
