@@ -53,6 +53,17 @@ check "mesh is one component" test "$(json "$ws/manifest.json" "m['stages']['mes
 # sometimes leaves the cap open (1 of 3 runs; issue 6 has the numbers).
 echo "mesh watertight: $(json "$ws/manifest.json" "m['stages']['mesh']['summary']['watertight']")"
 check "hand.glb written" test -s "$ws/out/hand.glb"
+glb_extras() {  # glb_extras GLB KEY: asset.extras[KEY] from the glb's JSON chunk
+  /usr/bin/python3 -c "
+import json, struct, sys
+b = open(sys.argv[1], 'rb').read()
+n = struct.unpack_from('<I', b, 12)[0]
+print(json.loads(b[20:20 + n])['asset']['extras'][sys.argv[2]])" "$1" "$2"
+}
+hand_length=$(glb_extras "$ws/out/hand.glb" hand_length_m)
+echo "glb: scale $(glb_extras "$ws/out/hand.glb" scale_source), hand length $hand_length m"
+check "nominal scale: the rig's hand length is 0.185 m" /usr/bin/python3 -c \
+  "import sys; sys.exit(not abs($hand_length - 0.185) < 1e-6)"
 node "$src/scripts/validate_gltf.mjs" "$ws/out/hand.glb" >"$tmp/validator.log" 2>&1
 check "glTF-Validator: no errors, no warnings" test $? -eq 0
 cat "$tmp/validator.log" | tail -1

@@ -64,7 +64,8 @@ struct Joints3dOptions {
   double max_view_outlier_fraction = 0.3;
   int depth_search_radius_px = 3;  // hole search around a keypoint in the depth map
   // The scale of a reconstruction without a metric reference: the length of the middle finger's
-  // chain (wrist, MCP, PIP, DIP, tip; pose-independent) is taken to be this, metres.
+  // chain (wrist, MCP, PIP, DIP, tip; pose-independent) is taken to be this, metres. (The export
+  // stage scales the glb so that the rig's chain, after the skeleton stage, has this length.)
   double nominal_hand_length_m = 0.185;
 
   void Describe(Fields& f);
