@@ -365,13 +365,18 @@ void PlaceDigitBases(const SkeletonOptions& options, double mm, double hand_leng
   slide(Detected(0, 0), Detected(0, 1), Detected(0, 1));
 }
 
-// Estimated hand length from every detected bone: median of length / expected ratio.
+// Estimated hand length from the detected bones: median of length / expected ratio.
 double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& p,
                           const std::array<bool, kNumHandJoints>& known) {
   std::vector<double> estimates;
-  for (int j = 1; j < kNumHandJoints; ++j)
-    if (known[j] && known[DetectedParent(j)])
-      estimates.push_back((p[j] - p[DetectedParent(j)]).norm() / kDetectedBoneRatio[j]);
+  for (int j = 1; j < kNumHandJoints; ++j) {
+    const int parent = DetectedParent(j);
+    // The bones the detector's bases lengthen (wrist -> thumb CMC) or shorten (thumb
+    // metacarpal, the fingers' proximal phalanges; PlaceDigitBases) would pull it short.
+    const bool base_biased = j == Detected(0, 0) || (parent != 0 && DetectedParent(parent) == 0);
+    if (!base_biased && known[j] && known[parent])
+      estimates.push_back((p[j] - p[parent]).norm() / kDetectedBoneRatio[j]);
+  }
   if (estimates.empty())
     throw InputError("skeleton: no bone of the hand was detected",
                      "no joint other than the wrist has a usable detection",
