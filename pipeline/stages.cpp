@@ -77,7 +77,7 @@ const StageTable& PipelineStages() {
        {"segment"},
        RunSegmentStage},
       {"mesh", 3, {"undistort", "mvs", "keypoints3d", "segment"}, {"mesh"}, RunMeshStage},
-      {"skeleton", 4, {"mesh", "keypoints3d"}, {"rig/skeleton.json"}, RunSkeletonStage},
+      {"skeleton", 5, {"mesh", "keypoints3d"}, {"rig/skeleton.json"}, RunSkeletonStage},
       {"skin", 1, {"mesh", "skeleton"}, {"rig/weights.bin"}, RunSkinStage},
       {"texture", 1, {"mesh", "undistort", "segment"}, {"texture"}, RunTextureStage},
       {"export",

@@ -203,17 +203,17 @@ double RidgeOffset(const MeshProbe& probe, const Eigen::Vector3d& p, const Eigen
 // by side) are one solid in the mesh: a chord across them is wider than a finger. There the
 // finger's width is `touching_width` (the spacing of the neighbour it touches; 0: unknown): the
 // joint moves under the ridge of the finger's back near it (else keeps its detected lateral
-// place) and to half that width below the back, and `*depth_only` is set; with no width it is not
+// place) and to half that width below the back, and `*touches` is set; with no width it is not
 // centred (nullopt).
 std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, Eigen::Vector3d p,
                                                         const Eigen::Vector3d& axis,
                                                         const Eigen::Vector3d& dorsal_hint,
                                                         double touching_width,
                                                         const CentringParams& params,
-                                                        bool* depth_only) {
+                                                        bool* touches) {
   const Eigen::Vector3d dorsal = (dorsal_hint - dorsal_hint.dot(axis) * axis).normalized();
   const Eigen::Vector3d lateral = axis.cross(dorsal).normalized();
-  *depth_only = false;
+  *touches = false;
   for (int it = 0; it < params.iterations; ++it) {
     const MeshProbe::Chord across = probe.ChordAlong(p, lateral, params.max_dist);
     if (!across.valid || across.length < params.min_finger_width) return std::nullopt;
@@ -222,14 +222,14 @@ std::optional<Eigen::Vector3d> CentreBelowDorsalSurface(const MeshProbe& probe, 
       if (touching_width <= 0) return std::nullopt;
       width = touching_width;
       // Once: the ridge does not depend on the depth the search starts from.
-      step_lateral = *depth_only ? 0 : RidgeOffset(probe, p, lateral, dorsal, width, params);
-      *depth_only = true;
+      step_lateral = *touches ? 0 : RidgeOffset(probe, p, lateral, dorsal, width, params);
+      *touches = true;
     }
     p += step_lateral * lateral;
     const RayHit back = probe.First(p, dorsal, 0, params.max_dist);
     if (!back.hit() || back.normal.cast<double>().dot(dorsal) <= 0) return std::nullopt;
     // With an assumed width, a back farther than that is not the finger's (a thumb over it).
-    if (*depth_only && back.distance > width) return std::nullopt;
+    if (*touches && back.distance > width) return std::nullopt;
     const double step_dorsal = back.distance - 0.5 * width;
     p += step_dorsal * dorsal;
     if (std::abs(step_lateral) + std::abs(step_dorsal) < params.tolerance) break;
@@ -338,9 +338,9 @@ void PlaceAlongDigits(const SkeletonOptions& options, double mm,
 // excess is shortened by the inverse-variance weight of the proportion against the detection, the
 // bone's far end fixed: a finger's MCP slides along its proximal phalanx (from the PIP), then the
 // wrist along the middle finger's metacarpal (from its MCP), the thumb's CMC along its metacarpal
-// (from the thumb MCP). (Without the range: spread25 2.51, flat25L 3.64 mm skeleton MPJPE against
-// 2.99 and 4.10, but joints detected where the proportions put them move too, and a third of a
-// millimetre at the thumb's CMC already folds the generator's webs at 45 degrees of flexion.)
+// (from the thumb MCP). (Without the range the bench's skeletons come out ~0.5 mm better, but
+// joints detected where the proportions put them move too, and a third of a millimetre at the
+// thumb's CMC already folds the generator's webs at 45 degrees of flexion.)
 void PlaceDigitBases(const SkeletonOptions& options, double mm, double hand_length,
                      std::array<Eigen::Vector3d, kNumHandJoints>* joints) {
   if (options.along_proportion_sd_hand_mm <= 0) return;
@@ -625,7 +625,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     return Eigen::Vector3d(flexion_axis.cross(axis).normalized());
   };
   std::array<Eigen::Vector3d, kNumHandJoints> centred = p;
-  std::array<bool, kNumHandJoints> depth_only_joints{};  // fingers touch there
+  std::array<bool, kNumHandJoints> touches{};  // centred where fingers touch
   for (int pass = 0; pass < 2; ++pass) {
     const std::array<Eigen::Vector3d, kNumHandJoints> current = centred;
     for (int j = 0; j < kNumHandJoints; ++j) {
@@ -634,12 +634,11 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
       const bool below_dorsal = options.finger_centring == FingerCentring::kBelowDorsalSurface;
       const bool finger_phalanx = j > 4 && !in_palm;  // finger PIP, DIP
       const Eigen::Vector3d axis = axis_at(current, j);
-      bool depth_only = false;
+      bool touching = false;
       const std::optional<Eigen::Vector3d> c =
           below_dorsal && finger_phalanx
               ? CentreBelowDorsalSurface(probe, current[j], axis, finger_dorsal(axis),
-                                         TouchingWidth(current, j, axis, params), params,
-                                         &depth_only)
+                                         TouchingWidth(current, j, axis, params), params, &touching)
               : CentreInCrossSection(probe, current[j], axis, params,
                                      in_palm ? std::optional<Eigen::Vector3d>(
                                                    (dorsal - dorsal.dot(axis) * axis).normalized())
@@ -647,11 +646,11 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
       if (c && (*c - p[j]).norm() <= max_shift && probe.Inside(*c)) {
         centred[j] = *c;
         if (detected[j]) source[j] = RigJointSource::kCentred;
-        depth_only_joints[j] = depth_only;
+        touches[j] = touching;
       } else if (pass == 1) {
         centred[j] = p[j];
         if (detected[j]) source[j] = RigJointSource::kDetected;
-        depth_only_joints[j] = false;
+        touches[j] = false;
       }
     }
   }
@@ -697,12 +696,13 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
 
   std::string touching;
   for (int j = 0; j < kNumHandJoints; ++j)
-    if (depth_only_joints[j] && source[j] == RigJointSource::kCentred)
+    if (touches[j] && source[j] == RigJointSource::kCentred)
       touching +=
           (touching.empty() ? "" : ", ") + std::string(RigJointName(RigJointFromDetected(j)));
   if (!touching.empty())
     warnings.push_back(fmt::format(
-        "fingers touch at {}: centred below the back of the finger, laterally kept where detected",
+        "fingers touch at {}: centred under the ridge of the finger's back, half the spacing to "
+        "its neighbour deep",
         touching));
 
   PlaceDigitBases(options, mm, hand_length, &centred);
