@@ -12,6 +12,7 @@
 
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
+#include "handrig/geometry/hand_proportions.h"
 
 namespace handrig {
 
@@ -30,6 +31,11 @@ void Joints3dOptions::Describe(Fields& f) {
   f("max_view_outlier_fraction", max_view_outlier_fraction,
     "... or when more than this fraction of its joints are off by twice the inlier limit");
   f("depth_search_radius_px", depth_search_radius_px, "hole search radius in the depth map, px");
+  f("base_detection_sd_hand_mm", base_detection_sd_hand_mm,
+    "uncertainty of a detected digit base or wrist along its bone; mm at a 185 mm hand");
+  f("base_proportion_sd_hand_mm", base_proportion_sd_hand_mm,
+    "adults' spread of a bone's share of the hand length: beyond it the bases move toward the "
+    "proportions (0: off); mm at a 185 mm hand");
   f("nominal_hand_length_m", nominal_hand_length_m,
     "scale without a metric reference: wrist to middle fingertip along the finger, metres");
 }
@@ -47,6 +53,8 @@ void Joints3dOptions::Check() const {
   Require(max_view_error > 0, "keypoints3d.max_view_error", "> 0");
   Require(max_view_outlier_fraction > 0 && max_view_outlier_fraction <= 1,
           "keypoints3d.max_view_outlier_fraction", "in (0, 1]");
+  Require(base_detection_sd_hand_mm > 0, "keypoints3d.base_detection_sd_hand_mm", "> 0");
+  Require(base_proportion_sd_hand_mm >= 0, "keypoints3d.base_proportion_sd_hand_mm", ">= 0");
   Require(nominal_hand_length_m >= 0.05 && nominal_hand_length_m <= 0.4,
           "keypoints3d.nominal_hand_length_m", "in [0.05, 0.4]");
   Require(depth_search_radius_px >= 0 && depth_search_radius_px <= 20,
@@ -303,6 +311,7 @@ class Reconstruction {
     ChooseByAgreement();
     EstimateAll();
     FillFromDepth();
+    PlaceBases();
     Finish();
     return result_;
   }
@@ -478,6 +487,30 @@ class Reconstruction {
       joint.views = {view.name};
       joint.confidence = best->confidence / std::max(1, joint.num_observations);
       joint.skin_offset = inset;
+    }
+  }
+
+  // MediaPipe's bases and wrist toward the fingertips: back along their bones where the hand's
+  // proportions disagree (geometry/hand_proportions.h).
+  void PlaceBases() {
+    std::array<Eigen::Vector3d, kNumHandJoints> positions;
+    std::array<bool, kNumHandJoints> known;
+    for (int j = 0; j < kNumHandJoints; ++j) {
+      positions[j] = result_.joints[j].position;
+      known[j] = result_.joints[j].source != JointSource::kMissing;
+    }
+    const double hand_length = EstimateHandLength(positions, known);
+    const double hand_mm = hand_length / 185.0;
+    ProportionPrior prior;
+    prior.detection_sd = options_.base_detection_sd_hand_mm * hand_mm;
+    prior.proportion_sd = options_.base_proportion_sd_hand_mm * hand_mm;
+    PlaceBasesByProportions(prior, hand_length, known, &positions);
+    for (int j = 0; j < kNumHandJoints; ++j) {
+      const double moved = (positions[j] - result_.joints[j].position).norm();
+      if (moved > 0)
+        spdlog::debug("keypoints3d: {} moved {:.2f} hand-mm along its bone by the proportions",
+                      HandJointName(j), moved / hand_mm);
+      result_.joints[j].position = positions[j];
     }
   }
 

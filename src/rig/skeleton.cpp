@@ -11,6 +11,7 @@
 #include <optional>
 
 #include "handrig/core/error.h"
+#include "handrig/geometry/hand_proportions.h"
 #include "handrig/geometry/raycast.h"
 
 namespace handrig {
@@ -19,16 +20,6 @@ namespace {
 
 constexpr double kNominalHandMm = 185.0;  // the hand the "hand mm" options refer to
 
-// Detected bone (parent -> joint) / hand length for the MediaPipe joints 1..20 (Buchholz 1992;
-// wrist -> thumb CMC .167 and wrist -> finger MCP = carpus .072 + metacarpal, as the synthetic
-// hand of synth/hand_anatomy.h).
-const double kDetectedBoneRatio[kNumHandJoints] = {
-    0,    .167, .251, .196, .158,  // thumb
-    .446, .265, .143, .097,        // index
-    .445, .277, .170, .108,        // middle
-    .408, .259, .165, .107,        // ring
-    .367, .206, .117, .093,        // pinky
-};
 constexpr double kCarpusRatio = .072;  // wrist -> finger metacarpal base / hand length
 
 constexpr int Detected(int digit, int k) { return 1 + 4 * digit + k; }
@@ -41,12 +32,6 @@ Eigen::Vector3d AnyPerpendicular(const Eigen::Vector3d& axis) {
   const Eigen::Vector3d helper =
       std::abs(axis.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
   return axis.cross(helper).normalized();
-}
-
-double Median(std::vector<double> values) {
-  HR_CHECK(!values.empty(), "median of nothing");
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
 }
 
 class MeshProbe {
@@ -263,9 +248,14 @@ double TouchingWidth(const std::array<Eigen::Vector3d, kNumHandJoints>& q, int j
 std::string WhyTipFitIsRefused(const RayHit& hit, const Eigen::Vector3d& dir,
                                const Eigen::Vector3d& fitted, const Eigen::Vector3d& t0,
                                const Eigen::Vector3d& dip, double max_shift, double max_shortfall,
-                               double mm) {
+                               double inset, double mm) {
   if (!hit.hit() || hit.normal.cast<double>().dot(dir) <= 0)
     return "no fingertip surface found beyond the distal joint";
+  // The ray starts halfway along the distal segment: leaving the mesh within the tip's inset of
+  // there, it leaves through a cut across the finger, not through a fingertip.
+  if (hit.distance <= inset)
+    return "the mesh ends halfway along the distal segment (is the fingertip missing from the "
+           "mesh?)";
   // A ray along the finger leaves its rounded end within 60 degrees of the normal unless it runs
   // within 0.13 radii of the finger's side (sin 60 = 0.87): a steeper exit is through the side.
   constexpr double kCosMaxExitAngle = 0.5;
@@ -306,7 +296,7 @@ void PlaceAlongDigits(const SkeletonOptions& options, double mm,
     std::vector<double> arc = {0}, share = {0};
     for (size_t i = 1; i < chain.size(); ++i) {
       arc.push_back(arc.back() + (q[chain[i]] - q[chain[i - 1]]).norm());
-      share.push_back(share.back() + kDetectedBoneRatio[chain[i]]);
+      share.push_back(share.back() + HandBoneRatio(chain[i]));
     }
     const std::vector<Eigen::Vector3d> polyline = [&] {
       std::vector<Eigen::Vector3d> out;
@@ -326,62 +316,6 @@ void PlaceAlongDigits(const SkeletonOptions& options, double mm,
       q[chain[i]] = point_at((1 - w_proportion) * arc[i] + w_proportion * anatomical);
     }
   }
-}
-
-// The digits' bases and the wrist along the bone they start, where the detection and the hand's
-// proportions agree best, as PlaceAlongDigits does for the inner joints: the detector puts them
-// toward the fingertips (on the bench's captures finger MCPs 2-13 mm, the thumb CMC 8-18 mm and
-// the wrist 8-11 mm distal of the joint centres: MediaPipe marks the base of the finger, the
-// thenar and the wrist crease), so the detected proximal phalanges, thumb metacarpal and middle
-// metacarpal come out short. A bone whose detected length is within the adults' range of its
-// share of the hand length (Buchholz 1992; one along_proportion_sd) is kept; beyond that range the
-// excess is shortened by the inverse-variance weight of the proportion against the detection, the
-// bone's far end fixed: a finger's MCP slides along its proximal phalanx (from the PIP), then the
-// wrist along the middle finger's metacarpal (from its MCP), the thumb's CMC along its metacarpal
-// (from the thumb MCP). (Without the range the bench's skeletons come out ~0.5 mm better, but
-// joints detected where the proportions put them move too, and a third of a millimetre at the
-// thumb's CMC already folds the generator's webs at 45 degrees of flexion.)
-void PlaceDigitBases(const SkeletonOptions& options, double mm, double hand_length,
-                     std::array<Eigen::Vector3d, kNumHandJoints>* joints) {
-  if (options.along_proportion_sd_hand_mm <= 0) return;
-  const double var_detected = std::pow(options.along_detection_sd_hand_mm * mm, 2);
-  const double var_proportion = std::pow(options.along_proportion_sd_hand_mm * mm, 2);
-  const double w_proportion = var_detected / (var_detected + var_proportion);
-  const double adult_range = options.along_proportion_sd_hand_mm * mm;
-  auto& q = *joints;
-  // Moves `base` along the bone base -> end; the bone's expected ratio is that of `ratio_joint`.
-  auto slide = [&](int base, int end, int ratio_joint) {
-    const Eigen::Vector3d bone = q[base] - q[end];
-    const double length = bone.norm();
-    if (length <= 0) return;
-    const double expected = kDetectedBoneRatio[ratio_joint] * hand_length;
-    const double excess = std::max(0.0, std::abs(expected - length) - adult_range);
-    const double change = w_proportion * std::copysign(excess, expected - length);
-    q[base] = q[end] + (length + change) / length * bone;
-  };
-  for (int digit = 1; digit < kNumRigDigits; ++digit)
-    slide(Detected(digit, 0), Detected(digit, 1), Detected(digit, 1));
-  slide(0, Detected(2, 0), Detected(2, 0));
-  slide(Detected(0, 0), Detected(0, 1), Detected(0, 1));
-}
-
-// Estimated hand length from the detected bones: median of length / expected ratio.
-double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& p,
-                          const std::array<bool, kNumHandJoints>& known) {
-  std::vector<double> estimates;
-  for (int j = 1; j < kNumHandJoints; ++j) {
-    const int parent = DetectedParent(j);
-    // The bones the detector's bases lengthen (wrist -> thumb CMC) or shorten (thumb
-    // metacarpal, the fingers' proximal phalanges; PlaceDigitBases) would pull it short.
-    const bool base_biased = j == Detected(0, 0) || (parent != 0 && DetectedParent(parent) == 0);
-    if (!base_biased && known[j] && known[parent])
-      estimates.push_back((p[j] - p[parent]).norm() / kDetectedBoneRatio[j]);
-  }
-  if (estimates.empty())
-    throw InputError("skeleton: no bone of the hand was detected",
-                     "no joint other than the wrist has a usable detection",
-                     "check keypoints/joints3d.json (the keypoints3d stage)");
-  return Median(estimates);
 }
 
 // Places undetected joints by proportions (documented fallback): a finger's base from its
@@ -422,13 +356,13 @@ void PlaceMissingJoints(std::array<Eigen::Vector3d, kNumHandJoints>* pos,
       if (next >= 0) {
         double before = 0, total = 0;
         for (int n = i; n <= next; ++n) {
-          total += kDetectedBoneRatio[Detected(digit, n)];
+          total += HandBoneRatio(Detected(digit, n));
           if (n == i) before = total;
         }
         p[j] = p[prev] + before / total * (p[Detected(digit, next)] - p[prev]);
       } else {
         const Eigen::Vector3d dir = (p[prev] - p[DetectedParent(prev)]).normalized();
-        p[j] = p[prev] + kDetectedBoneRatio[j] * hand_length * dir;
+        p[j] = p[prev] + HandBoneRatio(j) * hand_length * dir;
       }
       k[j] = true;
       warnings->push_back(
@@ -497,11 +431,9 @@ void SkeletonOptions::Describe(Fields& f) {
     "a chord across a finger narrower than this cuts a sliver of the mesh: the joint is not "
     "centred (warning); mm at a 185 mm hand");
   f("along_detection_sd_hand_mm", along_detection_sd_hand_mm,
-    "uncertainty of a detected joint along its finger (PIP/DIP/IP; the bases' excess over the "
-    "adults' range); mm at a 185 mm hand");
+    "uncertainty of a detected PIP/DIP/IP along its finger; mm at a 185 mm hand");
   f("along_proportion_sd_hand_mm", along_proportion_sd_hand_mm,
-    "uncertainty of the same joint placed by the hand's proportions, and the adults' range of a "
-    "base's bone (0: neither is used); hand mm");
+    "uncertainty of the same joint placed by the finger's proportions (0: not used); hand mm");
   f("bone_ratio_tolerance", bone_ratio_tolerance,
     "warn when a bone's length differs from the anatomical proportion by more than this fraction");
   f("max_outside_fraction", max_outside_fraction,
@@ -588,7 +520,11 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
   std::vector<std::string>& warnings = s.warnings;
   std::array<Eigen::Vector3d, kNumHandJoints> p = joints.position;
   const std::array<bool, kNumHandJoints> detected = known;
-  double hand_length = EstimateHandLength(p, known);
+  const double hand_length = EstimateHandLength(p, known);
+  if (hand_length <= 0)
+    throw InputError("skeleton: no bone of the hand was detected",
+                     "no joint other than the wrist and the digits' bases has a usable detection",
+                     "check keypoints/joints3d.json (the keypoints3d stage)");
   PlaceMissingJoints(&p, &known, hand_length, &warnings);
 
   const double mm = hand_length / kNominalHandMm;  // world units per hand mm
@@ -677,7 +613,8 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
         kDigitNames[digit], hit.distance / mm,
         std::acos(std::clamp(hit.normal.cast<double>().dot(dir), -1.0, 1.0)) * 180 / M_PI);
     const std::string refused = WhyTipFitIsRefused(hit, dir, fitted, t0, a, max_shift,
-                                                   options.along_detection_sd_hand_mm * mm, mm);
+                                                   options.along_detection_sd_hand_mm * mm,
+                                                   options.tip_inset_hand_mm * mm, mm);
     if (refused.empty()) {
       centred[tip] = fitted;
       source[tip] = RigJointSource::kFitted;
@@ -705,7 +642,6 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
         "its neighbour deep",
         touching));
 
-  PlaceDigitBases(options, mm, hand_length, &centred);
   PlaceAlongDigits(options, mm, source, &centred);
 
   // The 25 rig joints.

@@ -78,30 +78,6 @@ TEST(BuildRigSkeleton, CentresNoisyJointsBackOntoTheBoneAxes) {
   EXPECT_LT(after, 0.004);
 }
 
-// MediaPipe marks a finger's MCP at the finger's base, the thumb's CMC on the thenar and the
-// wrist at its crease: toward the fingertips, on the bench's captures by 2-13, 8-18 and 8-11 mm.
-// Detected like that (MCPs 8 mm, the CMC 15 mm, the wrist 9 mm along their bones), the bones
-// they start are shorter than an adult's: the bases go back toward where the proportions put them
-// (the wrist less: its MCP came back too, so its metacarpal is nearly long enough).
-TEST(BuildRigSkeleton, DigitBasesDetectedTowardTheFingertipsGoBackAlongTheirBones) {
-  const HandJoints3d gt = SampleJoints();
-  HandJoints3d detected = gt;
-  auto shift = [&](int joint, int toward, double metres) {
-    detected.position[joint] += metres * (gt.position[toward] - gt.position[joint]).normalized();
-  };
-  for (int mcp : {5, 9, 13, 17}) shift(mcp, mcp + 1, 0.008);
-  shift(1, 2, 0.015);
-  shift(0, 9, 0.009);
-  const Skeleton s = BuildRigSkeleton(detected, SampleMesh(), {});
-  for (int d : {0, 1, 5, 9, 13, 17}) {
-    const double before = (detected.position[d] - gt.position[d]).norm();
-    const double after = (s.position[RigJointFromDetected(d)] - gt.position[d]).norm();
-    std::printf("%s: %.1f mm from GT as detected, %.1f mm in the skeleton\n", HandJointName(d),
-                1e3 * before, 1e3 * after);
-    EXPECT_LT(after, (d == 0 ? 0.9 : 0.5) * before) << HandJointName(d);
-  }
-}
-
 TEST(BuildRigSkeleton, FramesAreRightHandedAlongTheBonesWithZDorsal) {
   const Skeleton s = BuildRigSkeleton(SampleJoints(), SampleMesh(), {});
   for (int j = 0; j < kNumRigJoints; ++j) {
@@ -221,6 +197,24 @@ TEST(BuildRigSkeleton, ATipRayLeavingThroughTheFingersSideIsNotFitted) {
   EXPECT_LT((s.position[tip] - joints.position[8]).norm(), 1e-9);
   EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
     return w.rfind("index tip: the distal segment leaves the mesh through its side", 0) == 0;
+  }));
+}
+
+// curl50 again, as the mesh stage cut it on another run: the mesh ends flat where the detector's
+// short distal segment (half the bone) has its middle. The ray from that middle leaves the mesh
+// at once, square to the cut; fitted there the tip would be 14 mm off (4.5 mm short of the
+// detection, within the along-finger tolerance), so the detection is kept.
+TEST(BuildRigSkeleton, AMeshEndingHalfwayAlongTheDistalSegmentIsNotAFingertip) {
+  const HandJoints3d gt = SampleJoints();
+  HandJoints3d joints = gt;
+  const Eigen::Vector3d dip = gt.position[7], distal = gt.position[8] - dip;
+  joints.position[8] = dip + 0.5 * distal;
+  const Skeleton s = BuildRigSkeleton(joints, WithoutIndexFingertip(gt, 0.25 * distal.norm()), {});
+  const int tip = RigJointFromDetected(8);
+  EXPECT_EQ(s.source[tip], RigJointSource::kDetected);
+  EXPECT_LT((s.position[tip] - joints.position[8]).norm(), 1e-9);
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
+    return w.rfind("index tip: the mesh ends halfway along the distal segment", 0) == 0;
   }));
 }
 

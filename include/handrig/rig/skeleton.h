@@ -119,10 +119,8 @@ struct SkeletonOptions {
   double min_finger_width_hand_mm = 10;
   // Inner joints of a digit (finger PIP, DIP; thumb IP) along the digit: the inverse-variance
   // mean of where they were detected and where the digit's proportions put them between its
-  // centred base and fitted tip. The digits' bases (finger MCP, thumb CMC) and the wrist, which
-  // MediaPipe marks toward the fingertips, along the bone they start where its detected length
-  // is outside the adults' range (one along_proportion_sd): the excess is weighted the same way.
-  // The sds are of the position along the finger, hand mm.
+  // centred base and fitted tip (keypoints3d has already moved the bases back along their
+  // bones: geometry/hand_proportions.h). The sds are of the position along the finger, hand mm.
   // MediaPipe's along-finger error (hand24: 3-8 mm); a tip fitted to the mesh may end at most
   // this short of the detected tip.
   double along_detection_sd_hand_mm = 5;

@@ -1,0 +1,44 @@
+#pragma once
+// The adult hand's proportions (Buchholz, Armstrong & Goldstein 1992) and the prior they put on
+// detected joints, shared by keypoints3d (joint centres from the detections) and the skeleton.
+//
+// Joints in MediaPipe order (core/hand_joints.h). Positions are in any one frame and unit; the
+// hand length is the wrist -> middle fingertip length along the bones, in that unit.
+#include <Eigen/Core>
+#include <array>
+
+#include "handrig/core/hand_joints.h"
+
+namespace handrig {
+
+// Bone parent(joint) -> joint over the hand length, for joints 1..20 (0 for the wrist): segment
+// ratios of Buchholz 1992; wrist -> thumb CMC .167, wrist -> finger MCP = carpus .072 +
+// metacarpal (the synthetic hand of synth/hand_anatomy.h is built from the same table).
+double HandBoneRatio(int joint);
+
+// The hand length from the detected bones: the median of length / ratio over the bones with both
+// ends known, leaving out those the detector's bases make too long (wrist -> thumb CMC) or too
+// short (thumb metacarpal, the fingers' proximal phalanges; see PlaceBasesByProportions). 0 when
+// no such bone is known.
+double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& joints,
+                          const std::array<bool, kNumHandJoints>& known);
+
+// How far to trust the detected bases against the proportions, in the positions' unit.
+struct ProportionPrior {
+  double detection_sd = 0;   // of a detected joint along its bone
+  double proportion_sd = 0;  // of a bone's length between adults; 0: the prior is off
+};
+
+// MediaPipe marks a finger's MCP at the base of the finger, the thumb's CMC on the thenar and the
+// wrist at its crease: toward the fingertips, by 2-18 mm on the bench's captures, so the detected
+// proximal phalanges, thumb metacarpal and middle metacarpal come out short. Where a bone's
+// detected length is more than one proportion_sd away from its share of the hand length, the
+// excess is weighted against the proportion (inverse variances) with the bone's far end fixed:
+// each finger's MCP slides along its proximal phalanx (from the PIP), then the wrist along the
+// middle finger's metacarpal (from its MCP) and the thumb's CMC along its metacarpal (from the
+// thumb MCP). Joints not `known` are neither moved nor used.
+void PlaceBasesByProportions(const ProportionPrior& prior, double hand_length,
+                             const std::array<bool, kNumHandJoints>& known,
+                             std::array<Eigen::Vector3d, kNumHandJoints>* joints);
+
+}  // namespace handrig

@@ -1,0 +1,87 @@
+#include "handrig/geometry/hand_proportions.h"
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "handrig/core/files.h"
+
+namespace handrig {
+namespace {
+
+// The bundled sample's GT joints (samples/hand24/gt: a 185 mm right hand, joints on the bone
+// axes, built from the same proportions), metres.
+std::array<Eigen::Vector3d, kNumHandJoints> SampleJoints() {
+  const nlohmann::json json =
+      ReadJson(std::filesystem::path(HANDRIG_SOURCE_DIR) / "samples/hand24/gt/joints.json");
+  std::array<Eigen::Vector3d, kNumHandJoints> joints;
+  for (const nlohmann::json& j : json.at("joints"))
+    for (int c = 0; c < 3; ++c) joints[j.at("index").get<int>()][c] = j["position"][c];
+  return joints;
+}
+
+std::array<bool, kNumHandJoints> AllKnown() {
+  std::array<bool, kNumHandJoints> known;
+  known.fill(true);
+  return known;
+}
+
+ProportionPrior Prior(double hand_length) {
+  return {5 * hand_length / 185, 2.5 * hand_length / 185};
+}
+
+TEST(HandProportions, BoneRatiosAddUpToTheHandAlongTheMiddleFinger) {
+  double middle = 0;
+  for (int j = DigitJoint(2, 0); j <= DigitJoint(2, 3); ++j) middle += HandBoneRatio(j);
+  EXPECT_NEAR(middle, 1.0, 1e-9);
+  EXPECT_EQ(HandBoneRatio(kWristJoint), 0);
+}
+
+TEST(HandProportions, TheGroundTruthHandIsLeftWhereItIs) {
+  const auto gt = SampleJoints();
+  const double length = EstimateHandLength(gt, AllKnown());
+  EXPECT_NEAR(length, 0.185, 0.002);
+  auto placed = gt;
+  PlaceBasesByProportions(Prior(length), length, AllKnown(), &placed);
+  for (int j = 0; j < kNumHandJoints; ++j) EXPECT_EQ(placed[j], gt[j]) << HandJointName(j);
+  std::array<bool, kNumHandJoints> none{};
+  EXPECT_EQ(EstimateHandLength(gt, none), 0);
+}
+
+// MediaPipe marks a finger's MCP at the finger's base, the thumb's CMC on the thenar and the wrist
+// at its crease: toward the fingertips, on the bench's captures by 2-13, 8-18 and 8-11 mm.
+// Detected like that (MCPs 8 mm, the CMC 15 mm, the wrist 9 mm along their bones), the bones they
+// start are shorter than an adult's, the hand length does not see it, and the bases go back
+// toward where the proportions put them (the wrist less: its middle MCP came back too, so its
+// metacarpal is nearly long enough).
+TEST(HandProportions, BasesDetectedTowardTheFingertipsGoBackAlongTheirBones) {
+  const auto gt = SampleJoints();
+  auto detected = gt;
+  auto shift = [&](int joint, int toward, double metres) {
+    detected[joint] += metres * (gt[toward] - gt[joint]).normalized();
+  };
+  for (int digit = 1; digit < kNumDigits; ++digit)
+    shift(DigitJoint(digit, 0), DigitJoint(digit, 1), 0.008);
+  shift(DigitJoint(0, 0), DigitJoint(0, 1), 0.015);
+  shift(kWristJoint, DigitJoint(2, 0), 0.009);
+  const double length = EstimateHandLength(detected, AllKnown());
+  EXPECT_NEAR(length, 0.185, 0.004);
+  auto placed = detected;
+  PlaceBasesByProportions(Prior(length), length, AllKnown(), &placed);
+  for (int j : {0, 1, 5, 9, 13, 17}) {
+    const double before = (detected[j] - gt[j]).norm(), after = (placed[j] - gt[j]).norm();
+    std::printf("%s: %.1f mm from GT as detected, %.1f mm placed\n", HandJointName(j),
+                1e3 * before, 1e3 * after);
+    EXPECT_LT(after, (j == kWristJoint ? 0.9 : 0.5) * before) << HandJointName(j);
+  }
+  for (int j : {2, 3, 4, 6, 7, 8, 20}) EXPECT_EQ(placed[j], detected[j]) << HandJointName(j);
+  // An unknown end leaves its base alone.
+  auto unknown = AllKnown();
+  unknown[DigitJoint(1, 1)] = false;
+  auto partly = detected;
+  PlaceBasesByProportions(Prior(length), length, unknown, &partly);
+  EXPECT_EQ(partly[DigitJoint(1, 0)], detected[DigitJoint(1, 0)]);
+}
+
+}  // namespace
+}  // namespace handrig
