@@ -181,6 +181,17 @@ TEST(BuildRigSkeleton, AFingertipTheMeshLacksKeepsItsDetectedTip) {
     EXPECT_EQ(s.source[RigJointFromDetected(d)], RigJointSource::kFitted) << d;
 }
 
+// The index tip was not fitted: it stays where detected, and a warning starting with `why` says
+// why.
+void ExpectIndexTipKept(const Skeleton& s, const HandJoints3d& detected, const std::string& why) {
+  const int tip = RigJointFromDetected(8);
+  EXPECT_EQ(s.source[tip], RigJointSource::kDetected);
+  EXPECT_LT((s.position[tip] - detected.position[8]).norm(), 1e-9);
+  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [&](const std::string& w) {
+    return w.rfind("index tip: " + why, 0) == 0;
+  })) << why;
+}
+
 // curl50's index finger: the mesh lacks the curled fingertip (cut 4 mm past the DIP) and the
 // detector puts the tip short and off the finger's line (half the distal bone, 15 degrees off).
 // The ray along that line leaves the stub through its side at a grazing angle, 8 mm from the
@@ -191,13 +202,8 @@ TEST(BuildRigSkeleton, ATipRayLeavingThroughTheFingersSideIsNotFitted) {
   const Eigen::Vector3d dip = gt.position[7], distal = gt.position[8] - dip;
   const Eigen::Vector3d across = distal.cross(Eigen::Vector3d::UnitZ()).normalized();
   joints.position[8] = dip + 0.5 * (Eigen::AngleAxisd(15 * M_PI / 180, across) * distal);
-  const Skeleton s = BuildRigSkeleton(joints, WithoutIndexFingertip(gt, 0.004), {});
-  const int tip = RigJointFromDetected(8);
-  EXPECT_EQ(s.source[tip], RigJointSource::kDetected);
-  EXPECT_LT((s.position[tip] - joints.position[8]).norm(), 1e-9);
-  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
-    return w.rfind("index tip: the distal segment leaves the mesh through its side", 0) == 0;
-  }));
+  ExpectIndexTipKept(BuildRigSkeleton(joints, WithoutIndexFingertip(gt, 0.004), {}), joints,
+                     "the distal segment leaves the mesh through its side");
 }
 
 // curl50 again, as the mesh stage cut it on another run: the mesh ends flat where the detector's
@@ -209,13 +215,8 @@ TEST(BuildRigSkeleton, AMeshEndingHalfwayAlongTheDistalSegmentIsNotAFingertip) {
   HandJoints3d joints = gt;
   const Eigen::Vector3d dip = gt.position[7], distal = gt.position[8] - dip;
   joints.position[8] = dip + 0.5 * distal;
-  const Skeleton s = BuildRigSkeleton(joints, WithoutIndexFingertip(gt, 0.25 * distal.norm()), {});
-  const int tip = RigJointFromDetected(8);
-  EXPECT_EQ(s.source[tip], RigJointSource::kDetected);
-  EXPECT_LT((s.position[tip] - joints.position[8]).norm(), 1e-9);
-  EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string& w) {
-    return w.rfind("index tip: the mesh ends halfway along the distal segment", 0) == 0;
-  }));
+  ExpectIndexTipKept(BuildRigSkeleton(joints, WithoutIndexFingertip(gt, 0.25 * distal.norm()), {}),
+                     joints, "the mesh ends halfway along the distal segment");
 }
 
 TEST(BuildRigSkeleton, AJointOnASliverOfMeshIsNotCentred) {
