@@ -33,16 +33,26 @@ double HandBoneRatio(int joint) {
 }
 
 double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& joints,
-                          const std::array<bool, kNumHandJoints>& known) {
-  std::vector<double> estimates;
+                          const std::array<bool, kNumHandJoints>& known,
+                          const std::array<double, kNumHandJoints>* confidence) {
+  std::vector<std::pair<double, double>> estimates;  // hand length, weight
+  double total = 0;
   for (int j = 1; j < kNumHandJoints; ++j) {
     const int parent = ParentJoint(j);
-    if (!BaseBiased(j) && known[j] && known[parent])
-      estimates.push_back((joints[j] - joints[parent]).norm() / kBoneRatio[j]);
+    if (BaseBiased(j) || !known[j] || !known[parent]) continue;
+    const double weight = confidence ? std::min((*confidence)[j], (*confidence)[parent]) : 1.0;
+    if (!(weight > 0)) continue;
+    estimates.push_back({(joints[j] - joints[parent]).norm() / kBoneRatio[j], weight});
+    total += weight;
   }
   if (estimates.empty()) return 0;
-  std::nth_element(estimates.begin(), estimates.begin() + estimates.size() / 2, estimates.end());
-  return estimates[estimates.size() / 2];
+  std::sort(estimates.begin(), estimates.end());
+  double below = 0;
+  for (const auto& [length, weight] : estimates) {
+    below += weight;
+    if (below >= 0.5 * total) return length;
+  }
+  return estimates.back().first;
 }
 
 void PlaceBasesByProportions(const ProportionPrior& prior, double hand_length,

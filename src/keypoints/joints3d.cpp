@@ -495,11 +495,13 @@ class Reconstruction {
   void PlaceBases() {
     std::array<Eigen::Vector3d, kNumHandJoints> positions;
     std::array<bool, kNumHandJoints> known;
+    std::array<double, kNumHandJoints> confidence;
     for (int j = 0; j < kNumHandJoints; ++j) {
       positions[j] = result_.joints[j].position;
       known[j] = result_.joints[j].source != JointSource::kMissing;
+      confidence[j] = result_.joints[j].confidence;
     }
-    const double hand_length = EstimateHandLength(positions, known);
+    const double hand_length = EstimateHandLength(positions, known, &confidence);
     const double hand_mm = hand_length / 185.0;
     ProportionPrior prior;
     prior.detection_sd = options_.base_detection_sd_hand_mm * hand_mm;

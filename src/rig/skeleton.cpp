@@ -520,7 +520,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
   std::vector<std::string>& warnings = s.warnings;
   std::array<Eigen::Vector3d, kNumHandJoints> p = joints.position;
   const std::array<bool, kNumHandJoints> detected = known;
-  const double hand_length = EstimateHandLength(p, known);
+  const double hand_length = EstimateHandLength(p, known, &joints.confidence);
   if (hand_length <= 0)
     throw InputError("skeleton: no bone of the hand was detected",
                      "no joint other than the wrist and the digits' bases has a usable detection",

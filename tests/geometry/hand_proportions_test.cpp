@@ -48,6 +48,29 @@ TEST(HandProportions, TheGroundTruthHandIsLeftWhereItIs) {
   EXPECT_EQ(EstimateHandLength(gt, none), 0);
 }
 
+// A fist with the index out (the bench's point30): the thumb's and the curled fingers' last two
+// bones are hidden, and the detector's guesses for them (here 40 % short, 8 of the 14 bones the
+// estimate uses) are less confident. The weighted median keeps to the seen bones.
+TEST(HandProportions, HiddenBonesCountLessInTheHandLength) {
+  const auto gt = SampleJoints();
+  auto joints = gt;
+  std::array<double, kNumHandJoints> confidence;
+  confidence.fill(0.9);
+  for (int digit : {0, 2, 3, 4})
+    for (int k = 2; k <= 3; ++k) {  // the bones ending at the digit's joints 2 and 3
+      const int j = DigitJoint(digit, k);
+      const Eigen::Vector3d shortening = 0.4 * (gt[j] - gt[ParentJoint(j)]);
+      for (int later = j; later <= DigitJoint(digit, 3); ++later) joints[later] -= shortening;
+      confidence[j] = 0.3;
+    }
+  const double plain = EstimateHandLength(joints, AllKnown());
+  const double weighted = EstimateHandLength(joints, AllKnown(), &confidence);
+  std::printf("hand length %.1f mm unweighted, %.1f mm weighted (185)\n", 1e3 * plain,
+              1e3 * weighted);
+  EXPECT_LT(plain, 0.175);
+  EXPECT_NEAR(weighted, 0.185, 0.003);
+}
+
 // MediaPipe marks a finger's MCP at the finger's base, the thumb's CMC on the thenar and the wrist
 // at its crease: toward the fingertips, on the bench's captures by 2-13, 8-18 and 8-11 mm.
 // Detected like that (MCPs 8 mm, the CMC 15 mm, the wrist 9 mm along their bones), the bones they

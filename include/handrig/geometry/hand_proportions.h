@@ -18,10 +18,12 @@ double HandBoneRatio(int joint);
 
 // The hand length from the detected bones: the median of length / ratio over the bones with both
 // ends known, leaving out those the detector's bases make too long (wrist -> thumb CMC) or too
-// short (thumb metacarpal, the fingers' proximal phalanges; see PlaceBasesByProportions). 0 when
-// no such bone is known.
+// short (thumb metacarpal, the fingers' proximal phalanges; see PlaceBasesByProportions). With
+// `confidence` (per joint, >= 0) the median is weighted by each bone's less confident end, so
+// that the guessed bones of fingers hidden in a fist count less. 0 when no such bone is known.
 double EstimateHandLength(const std::array<Eigen::Vector3d, kNumHandJoints>& joints,
-                          const std::array<bool, kNumHandJoints>& known);
+                          const std::array<bool, kNumHandJoints>& known,
+                          const std::array<double, kNumHandJoints>* confidence = nullptr);
 
 // How far to trust the detected bases against the proportions, in the positions' unit.
 struct ProportionPrior {
