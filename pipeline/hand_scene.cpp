@@ -9,8 +9,11 @@ namespace handrig {
 GltfScene MakeHandScene(const Skeleton& world_skeleton, const TriangleMesh& world_mesh,
                         const SkinWeights& weights, const HandSceneInfo& info,
                         const HandTexture& texture) {
-  HandFrame frame = ComputeHandFrame(world_skeleton, ScaleSource::kMetric, 1);
-  frame.scale = info.metres_per_unit;
+  const bool nominal = info.scale_source == "nominal";
+  HandFrame frame =
+      ComputeHandFrame(world_skeleton, nominal ? ScaleSource::kNominal : ScaleSource::kMetric,
+                       info.nominal_hand_length_m);
+  if (!nominal) frame.scale = info.metres_per_unit;
   const Skeleton s = TransformSkeleton(world_skeleton, frame);
   const TriangleMesh m = TransformMesh(world_mesh, frame);
 

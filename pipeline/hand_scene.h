@@ -15,8 +15,12 @@
 namespace handrig {
 
 struct HandSceneInfo {
-  double metres_per_unit = 1;           // of the skeleton's and mesh's world frame
+  double metres_per_unit = 1;           // of the skeleton's and mesh's world frame (metric)
   std::string scale_source = "metric";  // "metric" or "nominal" (keypoints3d's scale)
+  // Nominal: the rig's hand length becomes this (ComputeHandFrame), not keypoints3d's scale of
+  // the detected chain, which MediaPipe's wrist and tips shorten (the bench's hands came out
+  // 8-10 % too large with it).
+  double nominal_hand_length_m = 0.185;
   std::string config_fingerprint;       // of the export stage
   double animation_seconds = 1;         // rest -> pose time
 };

@@ -69,11 +69,7 @@ StageResult RunExportStage(StageContext& ctx) {
   HandSceneInfo info;
   info.metres_per_unit = joints.at("metres_per_unit").get<double>();
   info.scale_source = joints.at("scale_source").get<std::string>();
-  // Nominal scale: the rig's hand length (wrist to middle fingertip along the bones) is the
-  // nominal one. keypoints3d's scale is that of the detected chain, which MediaPipe's wrist (at
-  // its crease) and fingertips shorten: the bench's hands came out 8-10 % too large with it.
-  if (info.scale_source == "nominal" && skeleton.hand_length > 0)
-    info.metres_per_unit = ctx.config->keypoints3d.nominal_hand_length_m / skeleton.hand_length;
+  info.nominal_hand_length_m = ctx.config->keypoints3d.nominal_hand_length_m;
   info.config_fingerprint = ctx.fingerprint;
   info.animation_seconds = options.animation_seconds;
   HandTexture texture;

@@ -502,7 +502,7 @@ class Reconstruction {
       confidence[j] = result_.joints[j].confidence;
     }
     const double hand_length = EstimateHandLength(positions, known, &confidence);
-    const double hand_mm = hand_length / 185.0;
+    const double hand_mm = hand_length / kReferenceHandMm;
     ProportionPrior prior;
     prior.detection_sd = options_.base_detection_sd_hand_mm * hand_mm;
     prior.proportion_sd = options_.base_proportion_sd_hand_mm * hand_mm;

@@ -18,8 +18,6 @@ namespace handrig {
 
 namespace {
 
-constexpr double kNominalHandMm = 185.0;  // the hand the "hand mm" options refer to
-
 constexpr double kCarpusRatio = .072;  // wrist -> finger metacarpal base / hand length
 
 constexpr int Detected(int digit, int k) { return 1 + 4 * digit + k; }
@@ -231,7 +229,7 @@ double TouchingWidth(const std::array<Eigen::Vector3d, kNumHandJoints>& q, int j
   double width = std::numeric_limits<double>::infinity();
   for (const int neighbour : {digit - 1, digit + 1}) {
     if (neighbour < 1 || neighbour >= kNumRigDigits) continue;
-    const Eigen::Vector3d d = q[1 + 4 * neighbour + k] - q[j];
+    const Eigen::Vector3d d = q[Detected(neighbour, k)] - q[j];
     width = std::min(width, (d - d.dot(axis) * axis).norm());
   }
   return width >= params.min_finger_width && width <= params.max_finger_width ? width : 0;
@@ -527,7 +525,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
                      "check keypoints/joints3d.json (the keypoints3d stage)");
   PlaceMissingJoints(&p, &known, hand_length, &warnings);
 
-  const double mm = hand_length / kNominalHandMm;  // world units per hand mm
+  const double mm = hand_length / kReferenceHandMm;  // world units per hand mm
   const MeshProbe probe(mesh);
   CentringParams params;
   params.directions = options.centring_directions;
@@ -691,7 +689,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     if (std::abs(ratio - 1) > options.bone_ratio_tolerance)
       warnings.push_back(fmt::format(
           "bone {}: length {:.1f} hand-mm is {:.0f} % of the usual {:.1f}", RigJointName(j),
-          length / mm, 100 * ratio, ExpectedBoneRatio(j) * kNominalHandMm));
+          length / mm, 100 * ratio, ExpectedBoneRatio(j) * kReferenceHandMm));
   }
   for (int j = 0; j < kNumRigJoints; ++j) {
     const Eigen::Vector3d& q = s.position[j];

@@ -12,6 +12,7 @@
 
 #include "handrig/core/error.h"
 #include "handrig/core/threads.h"
+#include "handrig/geometry/hand_proportions.h"
 #include "handrig/geometry/raycast.h"
 
 namespace handrig {
@@ -19,7 +20,6 @@ namespace handrig {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-constexpr double kNominalHandMm = 185.0;  // the hand the "hand mm" options refer to
 double SecondsSince(Clock::time_point t) {
   return std::chrono::duration<double>(Clock::now() - t).count();
 }
@@ -248,7 +248,7 @@ SkinWeights ComputeSkinWeights(const TriangleMesh& mesh, const Skeleton& skeleto
   // creases and the webs, where the bone-heat weights change within a millimetre or two and
   // linear blend skinning folds the skin into itself. Rows still sum to 1 (L 1 = 0).
   if (options.smoothing_hand_mm > 0) {
-    const double sigma = options.smoothing_hand_mm * skeleton.hand_length / kNominalHandMm;
+    const double sigma = options.smoothing_hand_mm * skeleton.hand_length / kReferenceHandMm;
     // The diffusion runs within a digit and across the webs between neighbouring fingers, not
     // between the thumb and the index (its vertices must not follow the index) nor elsewhere
     // between digits that touch: edges between such vertices are cut from the Laplacian.

@@ -11,6 +11,10 @@
 
 namespace handrig {
 
+// The hand that lengths in "hand mm" refer to (options scaled by the measured hand length): an
+// adult hand 185 mm from the wrist crease to the middle fingertip.
+inline constexpr double kReferenceHandMm = 185.0;
+
 // Bone parent(joint) -> joint over the hand length, for joints 1..20 (0 for the wrist): segment
 // ratios of Buchholz 1992; wrist -> thumb CMC .167, wrist -> finger MCP = carpus .072 +
 // metacarpal (the synthetic hand of synth/hand_anatomy.h is built from the same table).
