@@ -20,10 +20,6 @@ namespace {
 
 constexpr double kCarpusRatio = .072;  // wrist -> finger metacarpal base / hand length
 
-constexpr int Detected(int digit, int k) { return 1 + 4 * digit + k; }
-constexpr int DetectedParent(int j) { return (j - 1) % 4 == 0 ? 0 : j - 1; }
-constexpr bool DetectedIsTip(int j) { return j > 0 && (j - 1) % 4 == 3; }
-
 const char* const kDigitNames[kNumRigDigits] = {"thumb", "index", "middle", "ring", "pinky"};
 
 Eigen::Vector3d AnyPerpendicular(const Eigen::Vector3d& axis) {
@@ -229,7 +225,7 @@ double TouchingWidth(const std::array<Eigen::Vector3d, kNumHandJoints>& q, int j
   double width = std::numeric_limits<double>::infinity();
   for (const int neighbour : {digit - 1, digit + 1}) {
     if (neighbour < 1 || neighbour >= kNumRigDigits) continue;
-    const Eigen::Vector3d d = q[Detected(neighbour, k)] - q[j];
+    const Eigen::Vector3d d = q[DigitJoint(neighbour, k)] - q[j];
     width = std::min(width, (d - d.dot(axis) * axis).norm());
   }
   return width >= params.min_finger_width && width <= params.max_finger_width ? width : 0;
@@ -289,7 +285,7 @@ void PlaceAlongDigits(const SkeletonOptions& options, double mm,
   for (int digit = 0; digit < kNumRigDigits; ++digit) {
     // The chain: thumb MCP -> IP -> TIP; fingers MCP -> PIP -> DIP -> TIP.
     std::vector<int> chain;
-    for (int k = digit == 0 ? 1 : 0; k < 4; ++k) chain.push_back(Detected(digit, k));
+    for (int k = digit == 0 ? 1 : 0; k < 4; ++k) chain.push_back(DigitJoint(digit, k));
     if (source[chain.back()] != RigJointSource::kFitted) continue;  // no reliable tip
     std::vector<double> arc = {0}, share = {0};
     for (size_t i = 1; i < chain.size(); ++i) {
@@ -325,41 +321,41 @@ void PlaceMissingJoints(std::array<Eigen::Vector3d, kNumHandJoints>* pos,
   auto& p = *pos;
   auto& k = *known;
   for (int digit = 0; digit < kNumRigDigits; ++digit) {
-    const int base = Detected(digit, 0);
+    const int base = DigitJoint(digit, 0);
     if (!k[base]) {
       const int n1 = digit == 1 ? 2 : digit == 4 ? 3 : digit - 1;
       const int n2 = digit == 1 ? 3 : digit == 4 ? 2 : digit + 1;
       const bool between = digit == 2 || digit == 3;
-      if (digit == 0 || !k[Detected(n1, 0)] || !k[Detected(n2, 0)])
+      if (digit == 0 || !k[DigitJoint(n1, 0)] || !k[DigitJoint(n2, 0)])
         throw InputError(
             fmt::format("skeleton: the {} base joint was not detected", kDigitNames[digit]),
             "it cannot be placed from the neighbouring fingers either",
             "photograph the hand so that every finger is seen from several sides");
-      p[base] = between ? Eigen::Vector3d(0.5 * (p[Detected(n1, 0)] + p[Detected(n2, 0)]))
-                        : Eigen::Vector3d(2.0 * p[Detected(n1, 0)] - p[Detected(n2, 0)]);
+      p[base] = between ? Eigen::Vector3d(0.5 * (p[DigitJoint(n1, 0)] + p[DigitJoint(n2, 0)]))
+                        : Eigen::Vector3d(2.0 * p[DigitJoint(n1, 0)] - p[DigitJoint(n2, 0)]);
       k[base] = true;
       warnings->push_back(fmt::format("{} base joint not detected: placed between its neighbours",
                                       kDigitNames[digit]));
     }
     for (int i = 1; i < 4; ++i) {
-      const int j = Detected(digit, i);
+      const int j = DigitJoint(digit, i);
       if (k[j]) continue;
       int next = -1;
       for (int n = i + 1; n < 4; ++n)
-        if (k[Detected(digit, n)]) {
+        if (k[DigitJoint(digit, n)]) {
           next = n;
           break;
         }
-      const int prev = Detected(digit, i - 1);
+      const int prev = DigitJoint(digit, i - 1);
       if (next >= 0) {
         double before = 0, total = 0;
         for (int n = i; n <= next; ++n) {
-          total += HandBoneRatio(Detected(digit, n));
+          total += HandBoneRatio(DigitJoint(digit, n));
           if (n == i) before = total;
         }
-        p[j] = p[prev] + before / total * (p[Detected(digit, next)] - p[prev]);
+        p[j] = p[prev] + before / total * (p[DigitJoint(digit, next)] - p[prev]);
       } else {
-        const Eigen::Vector3d dir = (p[prev] - p[DetectedParent(prev)]).normalized();
+        const Eigen::Vector3d dir = (p[prev] - p[ParentJoint(prev)]).normalized();
         p[j] = p[prev] + HandBoneRatio(j) * hand_length * dir;
       }
       k[j] = true;
@@ -541,17 +537,18 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     source[j] = detected[j] ? RigJointSource::kDetected : RigJointSource::kAnatomical;
   // The cross-section at a joint is perpendicular to the mean of its two bones' directions.
   auto axis_at = [&](const std::array<Eigen::Vector3d, kNumHandJoints>& q, int j) {
-    if (j == 0) return Eigen::Vector3d((q[Detected(2, 0)] - q[0]).normalized());
-    const Eigen::Vector3d in = (q[j] - q[DetectedParent(j)]).normalized();
+    if (j == 0) return Eigen::Vector3d((q[DigitJoint(2, 0)] - q[0]).normalized());
+    const Eigen::Vector3d in = (q[j] - q[ParentJoint(j)]).normalized();
     const Eigen::Vector3d out = (q[j + 1] - q[j]).normalized();
     return Eigen::Vector3d((in + out).normalized());
   };
   // The back of the hand, from the palm's plane (wrist, index and pinky MCP), and the axis the
   // fingers flex about (across the palm, perpendicular to wrist -> middle MCP).
-  Eigen::Vector3d dorsal = (p[Detected(1, 0)] - p[0]).cross(p[Detected(4, 0)] - p[0]).normalized();
+  Eigen::Vector3d dorsal =
+      (p[DigitJoint(1, 0)] - p[0]).cross(p[DigitJoint(4, 0)] - p[0]).normalized();
   if (joints.side == Handedness::kRight) dorsal = -dorsal;
   const Eigen::Vector3d flexion_axis =
-      (p[Detected(2, 0)] - p[0]).normalized().cross(dorsal).normalized();
+      (p[DigitJoint(2, 0)] - p[0]).normalized().cross(dorsal).normalized();
   // The back of a finger at a joint turns with the finger's flexion: the palm's dorsal direction
   // turned about the flexion axis as far as the joint's axis is (a curled finger's distal
   // phalanx points back toward the wrist, its nail away from the palm).
@@ -563,8 +560,8 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
   for (int pass = 0; pass < 2; ++pass) {
     const std::array<Eigen::Vector3d, kNumHandJoints> current = centred;
     for (int j = 0; j < kNumHandJoints; ++j) {
-      if (DetectedIsTip(j)) continue;
-      const bool in_palm = j > 0 && DetectedParent(j) == 0;  // finger MCPs, thumb CMC
+      if (IsTipJoint(j)) continue;
+      const bool in_palm = j > 0 && ParentJoint(j) == 0;  // finger MCPs, thumb CMC
       const bool below_dorsal = options.finger_centring == FingerCentring::kBelowDorsalSurface;
       const bool finger_phalanx = j > 4 && !in_palm;  // finger PIP, DIP
       const Eigen::Vector3d axis = axis_at(current, j);
@@ -589,12 +586,11 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     }
   }
   for (int j = 0; j < kNumHandJoints; ++j)
-    if (!DetectedIsTip(j) && (centred[j] - p[j]).norm() > 0 &&
-        source[j] == RigJointSource::kDetected)
+    if (!IsTipJoint(j) && (centred[j] - p[j]).norm() > 0 && source[j] == RigJointSource::kDetected)
       centred[j] = p[j];
   // Tips: on the axis of the distal segment, tip_inset inside the end of the fingertip.
   for (int digit = 0; digit < kNumRigDigits; ++digit) {
-    const int tip = Detected(digit, 3), dip = Detected(digit, 2);
+    const int tip = DigitJoint(digit, 3), dip = DigitJoint(digit, 2);
     const Eigen::Vector3d a = centred[dip], t0 = p[tip];
     Eigen::Vector3d m = a + 0.5 * (t0 - a);
     if (auto c = CentreInCrossSection(probe, m, (t0 - a).normalized(), params);
@@ -623,7 +619,7 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
     }
   }
   for (int j = 0; j < kNumHandJoints; ++j)
-    if (detected[j] && source[j] == RigJointSource::kDetected && !DetectedIsTip(j))
+    if (detected[j] && source[j] == RigJointSource::kDetected && !IsTipJoint(j))
       warnings.push_back(fmt::format(
           "joint {} could not be centred inside the mesh{}; kept where "
           "detected",
