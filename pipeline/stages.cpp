@@ -67,7 +67,7 @@ const StageTable& PipelineStages() {
        {"dense/fused.ply", "dense/fused.ply.vis"},
        RunFusionStage},
       {"keypoints3d",
-       3,
+       4,
        {"undistort", "keypoints2d", "mvs"},
        {"keypoints/joints3d.json"},
        RunKeypoints3dStage},

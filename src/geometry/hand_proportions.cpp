@@ -70,9 +70,7 @@ void PlaceBasesByProportions(const ProportionPrior& prior, double hand_length,
     const double length = bone.norm();
     if (length <= 0) return;
     const double expected = kBoneRatio[ratio_joint] * hand_length;
-    const double excess = std::abs(expected - length) - prior.proportion_sd;
-    if (excess <= 0) return;  // within the adults' range
-    const double change = w_proportion * std::copysign(excess, expected - length);
+    const double change = w_proportion * (expected - length);
     q[base] = q[end] + (length + change) / length * bone;
   };
   for (int digit = 1; digit < kNumDigits; ++digit)

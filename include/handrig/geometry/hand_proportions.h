@@ -37,12 +37,13 @@ struct ProportionPrior {
 
 // MediaPipe marks a finger's MCP at the base of the finger, the thumb's CMC on the thenar and the
 // wrist at its crease: toward the fingertips, by 2-18 mm on the bench's captures, so the detected
-// proximal phalanges, thumb metacarpal and middle metacarpal come out short. Where a bone's
-// detected length is more than one proportion_sd away from its share of the hand length, the
-// excess is weighted against the proportion (inverse variances) with the bone's far end fixed:
-// each finger's MCP slides along its proximal phalanx (from the PIP), then the wrist along the
-// middle finger's metacarpal (from its MCP) and the thumb's CMC along its metacarpal (from the
-// thumb MCP). Joints not `known` are neither moved nor used.
+// proximal phalanges, thumb metacarpal and middle metacarpal come out short. Each such bone's
+// length becomes the inverse-variance mean of its detected length (detection_sd) and its share
+// of the hand length (proportion_sd), with the bone's far end fixed: each finger's MCP slides
+// along its proximal phalanx (from the PIP), then the wrist along the middle finger's metacarpal
+// (from its MCP) and the thumb's CMC along its metacarpal (from the thumb MCP). There is no dead
+// band around the proportion: the detector's offset is a bias, so a length inside the adults'
+// range is still displaced. Joints not `known` are neither moved nor used.
 void PlaceBasesByProportions(const ProportionPrior& prior, double hand_length,
                              const std::array<bool, kNumHandJoints>& known,
                              std::array<Eigen::Vector3d, kNumHandJoints>* joints);

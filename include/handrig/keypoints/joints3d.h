@@ -11,7 +11,7 @@
 // skin-to-centre offset of the triangulated joints.
 //
 // The digits' bases and the wrist, which MediaPipe marks toward the fingertips, are then moved
-// back along their bones where the hand's proportions disagree (base_proportion_sd_hand_mm).
+// back along their bones toward the hand's proportions (base_proportion_sd_hand_mm).
 //
 // One hand is reconstructed: the majority handedness over the views (weighted by presence and
 // handedness score). Per view the candidate hand whose keypoints agree best with the 3D joints is
@@ -67,9 +67,10 @@ struct Joints3dOptions {
   double max_view_outlier_fraction = 0.3;
   int depth_search_radius_px = 3;  // hole search around a keypoint in the depth map
   // MediaPipe marks the digits' bases (finger MCP at the finger's base, thumb CMC on the thenar)
-  // and the wrist (at its crease) toward the fingertips: where the bone a base starts is outside
-  // the adults' range of its share of the hand length, the base moves back along it
-  // (geometry/hand_proportions.h, PlaceBasesByProportions). Hand mm: of a 185 mm hand.
+  // and the wrist (at its crease) toward the fingertips: the bone a base starts takes the
+  // inverse-variance mean of its detected length and its share of the hand length, the base
+  // moving along it (geometry/hand_proportions.h, PlaceBasesByProportions). Hand mm: of a 185 mm
+  // hand.
   double base_detection_sd_hand_mm = 5;     // MediaPipe's along-bone error (hand24: 3-8 mm)
   double base_proportion_sd_hand_mm = 2.5;  // between adults (Buchholz 1992 ratio sds); 0: off
   // The scale of a reconstruction without a metric reference: the length of the middle finger's
