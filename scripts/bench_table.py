@@ -28,6 +28,8 @@ METRICS = [
     ("mesh", "topology.genus", "genus", "{}"),
     ("mesh", "finger_separation.min_separated", "fingers apart", "{:.0%}"),
     ("masks", "iou_median", "mask IoU", "{:.2f}"),
+    ("keypoints2d", "detected_fraction", "2D detected", "{:.0%}"),
+    ("keypoints2d", "median_error_fraction", "2D err", "{:.1%}"),
     ("joints", "mpjpe_mm", "MPJPE mm", "{:.1f}"),
     ("joints", "pck_10mm", "PCK@10", "{:.2f}"),
     ("joints", "handedness_correct", "side ok", "{}"),

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <initializer_list>
+#include <map>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <optional>
@@ -17,6 +18,7 @@
 #include "handrig/eval/depth_metrics.h"
 #include "handrig/eval/finger_separation.h"
 #include "handrig/eval/joint_metrics.h"
+#include "handrig/eval/keypoint2d_metrics.h"
 #include "handrig/eval/mask_metrics.h"
 #include "handrig/eval/sfm_metrics.h"
 #include "handrig/eval/surface_metrics.h"
@@ -303,6 +305,35 @@ Json EvaluateJoints(const fs::path& file, const GroundTruth& gt, const Sim3& gt_
   return json;
 }
 
+// keypoints/2d.json against the GT joints projected into the aligned dense cameras.
+Json EvaluateKeypoints2d(const fs::path& workspace, const GroundTruth& gt,
+                         const Sim3& gt_from_rec) {
+  if (!gt.joints) return Missing("the ground truth has no joints.json");
+  std::array<Eigen::Vector3d, kNumHandJoints> gt_joints;
+  for (int j = 0; j < kNumHandJoints; ++j) {
+    if (!(*gt.joints)[j]) return Missing("the ground truth lacks a joint");
+    gt_joints[j] = *(*gt.joints)[j];
+  }
+  const SparseModel dense = ReadSparseModel(workspace / "dense" / "sparse");
+  std::map<std::string, std::vector<DetectedHand2d>> detections;
+  for (auto& [name, hands] : ParseDetectedHands2d(ReadJson(workspace / "keypoints" / "2d.json")))
+    detections[ImageStem(name)] = std::move(hands);
+  std::vector<Keypoint2dView> views;
+  int num_views = 0;
+  for (const ImagePair& pair : MatchImagesByStem(dense, gt.model)) {
+    const Image& image = dense.images.at(pair.rec_image_id);
+    const auto found = detections.find(ImageStem(image.name));
+    if (found == detections.end()) continue;
+    ++num_views;
+    const Rigid3d rec_from_gt_world = TransformCamFromWorld(
+        gt_from_rec, {image.cam_from_world_rotation, image.cam_from_world_translation});
+    const auto gt_view = ProjectGtHand(gt_joints, gt.hand_mesh, dense.cameras.at(image.camera_id),
+                                       rec_from_gt_world);
+    if (gt_view) views.push_back(ScoreKeypoints2d(image.name, *gt_view, found->second, gt.side));
+  }
+  return Keypoints2dToJson(views, num_views);
+}
+
 // The textured mesh (moved into the GT frame) re-rendered from every GT camera and compared with
 // the ingested photo (WS/images, display orientation as the GT) on the hand pixels: the GT mask
 // when the GT has masks/<stem>.png, else the pixels that hit the GT hand mesh.
@@ -446,6 +477,8 @@ Json EvaluateWorkspace(const fs::path& workspace, const fs::path& gt_dir, const 
     return EvaluateMesh(workspace, mesh_file.empty() ? workspace / "mesh" / "hand.ply" : mesh_file,
                         gt, gt_from_rec);
   });
+  add("keypoints2d", needs({"undistort", "keypoints2d"}),
+      [&] { return EvaluateKeypoints2d(workspace, gt, gt_from_rec); });
   add("joints", needs({"keypoints3d"}),
       [&] { return EvaluateJoints(workspace / "keypoints" / "joints3d.json", gt, gt_from_rec); });
   add("skeleton", needs({"skeleton"}),

@@ -11,7 +11,7 @@ namespace handrig {
 namespace {
 
 // Linear interpolation between the order statistics of sorted values.
-double Percentile(const std::vector<double>& sorted, double fraction) {
+double SortedPercentile(const std::vector<double>& sorted, double fraction) {
   const double at = fraction * static_cast<double>(sorted.size() - 1);
   const size_t below = static_cast<size_t>(std::floor(at));
   const size_t above = std::min(below + 1, sorted.size() - 1);
@@ -28,10 +28,16 @@ ErrorStats ComputeErrorStats(std::vector<double> values) {
   stats.count = values.size();
   stats.mean =
       std::accumulate(values.begin(), values.end(), 0.0) / static_cast<double>(values.size());
-  stats.median = Percentile(values, 0.5);
-  stats.p95 = Percentile(values, 0.95);
+  stats.median = SortedPercentile(values, 0.5);
+  stats.p95 = SortedPercentile(values, 0.95);
   stats.max = values.back();
   return stats;
+}
+
+double Percentile(std::vector<double> values, double fraction) {
+  if (values.empty()) return 0;
+  std::sort(values.begin(), values.end());
+  return SortedPercentile(values, fraction);
 }
 
 double FractionWithin(const std::vector<double>& values, double threshold) {

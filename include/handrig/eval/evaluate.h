@@ -26,6 +26,7 @@
 //               "finger_separation": ToJson(FingerSeparation) (eval/finger_separation.h),
 //               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh
 //               evaluated)
+//   keypoints2d (undistort, keypoints2d): see Keypoints2dToJson in eval/keypoint2d_metrics.h
 //   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source",
 //               "handedness" (left/right) and "handedness_correct" (against gt/joints.json)
 //   skeleton    (skeleton): the same for rig/skeleton.json's joints
@@ -54,8 +55,8 @@ nlohmann::json EvaluateWorkspace(const std::filesystem::path& workspace,
                                  const std::vector<std::string>& only = {});
 
 // The sections after alignment and sfm, in the report's order.
-inline constexpr std::array<const char*, 7> kEvalSections = {
-    "depth", "fused", "mesh", "masks", "joints", "skeleton", "texture"};
+inline constexpr std::array<const char*, 8> kEvalSections = {
+    "depth", "fused", "mesh", "masks", "keypoints2d", "joints", "skeleton", "texture"};
 
 // The report as a plain-text table, one line per metric, grouped by section.
 std::string FormatEvalReport(const nlohmann::json& report);

@@ -15,6 +15,9 @@ struct ErrorStats {
 // Percentiles interpolate linearly between order statistics. HR_CHECKs that no value is NaN.
 ErrorStats ComputeErrorStats(std::vector<double> values);
 
+// The `fraction` (0..1) percentile, interpolated as above; 0 for no values.
+double Percentile(std::vector<double> values, double fraction);
+
 // Fraction of values <= threshold; 0 for no values.
 double FractionWithin(const std::vector<double>& values, double threshold);
 
