@@ -42,50 +42,92 @@ cv::Mat Downscaled(const cv::Mat& image, int max_side) {
 
 }  // namespace
 
+namespace {
+
+// The views of the registered images with their hands, for triangulating them (no depth).
+std::vector<JointView> ViewsWithHands(const SparseModel& model,
+                                      const std::vector<Image>& registered,
+                                      const std::vector<ImageHands>& images) {
+  std::vector<JointView> views;
+  for (size_t i = 0; i < registered.size(); ++i) {
+    JointView view{
+        registered[i].name,
+        model.cameras.at(registered[i].camera_id),
+        {registered[i].cam_from_world_rotation, registered[i].cam_from_world_translation},
+        {},
+        {}};
+    for (const HandDetection& hand : images[i].hands) view.hands.push_back(hand);
+    views.push_back(std::move(view));
+  }
+  return views;
+}
+
+}  // namespace
+
 StageResult RunKeypoints2dStage(StageContext& ctx) {
+  const HandDetectorOptions& options = ctx.config->keypoints2d;
   const SparseModel model = ReadSparseModel(ctx.In("dense/sparse"));
   const std::vector<Image> registered = ImagesInOrder(model);
   const auto overlays = ctx.Out("keypoints/overlays/.keep").parent_path();
   std::vector<ImageHands> images(registered.size());
+  auto load = [&](int i) { return ReadImage(ctx.In("dense/images") / registered[i].name); };
+  auto keep = [&](int i, const cv::Mat& bgr, const std::vector<HandDetection>& hands) {
+    images[i] = {registered[i].name, bgr.cols, bgr.rows, hands};
+    spdlog::debug("keypoints2d: {}: {} hand(s){}{}", registered[i].name, hands.size(),
+                  hands.empty() ? "" : fmt::format(", presence {:.2f}", hands[0].presence),
+                  !hands.empty() && hands[0].tracked ? " (tracked from the other photos)" : "");
+    const auto overlay = std::filesystem::path(registered[i].name).replace_extension(".jpg");
+    WriteJpeg(overlays / overlay, Downscaled(DrawOverlay(bgr, hands), 1024), 85);
+  };
   Progress progress("keypoints2d", static_cast<long>(registered.size()));
   const auto start = std::chrono::steady_clock::now();
-  DetectHandsParallel(
-      ModelsDir(), ctx.config->keypoints2d, static_cast<int>(registered.size()),
-      [&](int i) { return ReadImage(ctx.In("dense/images") / registered[i].name); },
-      [&](int i, const cv::Mat& bgr, const std::vector<HandDetection>& hands) {
-        images[i] = {registered[i].name, bgr.cols, bgr.rows, hands};
-        spdlog::debug("keypoints2d: {}: {} hand(s){}", registered[i].name, hands.size(),
-                      hands.empty() ? "" : fmt::format(", presence {:.2f}", hands[0].presence));
-        const auto overlay = std::filesystem::path(registered[i].name).replace_extension(".jpg");
-        WriteJpeg(overlays / overlay, Downscaled(DrawOverlay(bgr, hands), 1024), 85);
-        progress.Tick();
-      });
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-
-  int with_hand = 0, left = 0, right = 0;
-  for (const ImageHands& image : images) {
-    if (image.hands.empty()) continue;
-    ++with_hand;
-    (image.hands[0].handedness == Handedness::kLeft ? left : right) += 1;
-  }
+  DetectHandsParallel(ModelsDir(), options, static_cast<int>(registered.size()), load,
+                      [&](int i, const cv::Mat& bgr, const std::vector<HandDetection>& hands) {
+                        keep(i, bgr, hands);
+                        progress.Tick();
+                      });
+  int with_hand = 0;
+  for (const ImageHands& image : images) with_hand += !image.hands.empty();
   if (with_hand == 0)
     throw InputError("no hand was found in any of the " + std::to_string(images.size()) + " photos",
                      "the MediaPipe palm detector found no palm in any undistorted image "
                      "(WS/dense/images)",
                      "photograph the whole hand, open and filling a good part of the frame, in "
                      "even light against a contrasting background");
+
+  int tracked = 0;
+  if (options.track_missed_views) {
+    const std::vector<TrackStart> starts =
+        TrackStartsFromOtherViews(ViewsWithHands(model, registered, images));
+    TrackHandsParallel(ModelsDir(), options, starts, load,
+                       [&](int i, const cv::Mat& bgr, const std::vector<HandDetection>& hands) {
+                         if (hands.empty()) return;
+                         keep(i, bgr, hands);
+                         ++tracked;
+                       });
+    spdlog::debug("keypoints2d: {} of {} photos without a palm searched again, {} found",
+                  starts.size(), images.size() - with_hand, tracked);
+  }
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+
+  int left = 0, right = 0;
+  for (const ImageHands& image : images) {
+    if (image.hands.empty()) continue;
+    (image.hands[0].handedness == Handedness::kLeft ? left : right) += 1;
+  }
+  with_hand += tracked;
   WriteJson(ctx.Out("keypoints/2d.json"), ToJson(images));
 
   const double per_view = seconds / std::max<size_t>(1, images.size());
   StageResult result;
-  result.summary = {{"images", images.size()},
-                    {"images_with_hand", with_hand},
-                    {"left", left},
-                    {"right", right},
-                    {"seconds_per_view", per_view}};
-  result.line = fmt::format("a hand in {} of {} images ({} right, {} left), {:.2f} s per view",
-                            with_hand, images.size(), right, left, per_view);
+  result.summary = {{"images", images.size()}, {"images_with_hand", with_hand},
+                    {"tracked", tracked},      {"left", left},
+                    {"right", right},          {"seconds_per_view", per_view}};
+  result.line = fmt::format(
+      "a hand in {} of {} images ({} right, {} left; {} tracked from the other photos), {:.2f} s "
+      "per view",
+      with_hand, images.size(), right, left, tracked, per_view);
   return result;
 }
 

@@ -18,14 +18,18 @@ namespace {
 constexpr double kForearmShareOfPalm = 0.5;
 
 // Per view, the box of its most confident hand (keypoints/2d.json, HandAndWristBox); views
-// without a hand keep no box (RunMvs falls back to the sparse points).
+// without a hand keep no box (RunMvs falls back to the sparse points). A hand found only by
+// tracking from the other photos does not set the box: its landmarks are less sure, and on
+// curl50 their boxes halved the ROI of the views behind the wrist and cut the curled fingers
+// (mesh mean 2.25 -> 2.60 mm).
 int SetHandBoxes(const std::vector<ImageHands>& detections, DenseScene* scene) {
   std::map<std::string, const ImageHands*> by_name;
   for (const ImageHands& image : detections) by_name[image.name] = &image;
   int boxes = 0;
   for (DenseView& view : scene->views) {
     const auto it = by_name.find(view.name);
-    if (it == by_name.end() || it->second->hands.empty()) continue;
+    if (it == by_name.end() || it->second->hands.empty() || it->second->hands.front().tracked)
+      continue;
     view.roi = HandAndWristBox(it->second->hands.front(), kForearmShareOfPalm);
     ++boxes;
   }

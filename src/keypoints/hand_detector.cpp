@@ -1,5 +1,7 @@
 #include "handrig/keypoints/hand_detector.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -95,6 +97,8 @@ void HandDetectorOptions::Describe(Fields& f) {
   f("duplicate_iou", duplicate_iou, "hands whose landmark boxes overlap more are merged");
   f("mirrored_input", mirrored_input, "images are mirrored selfies (keep MediaPipe's label)");
   f("tile_search", tile_search, "no palm in the whole image: search overlapping tiles");
+  f("track_missed_views", track_missed_views,
+    "photos without a palm: the landmark model where the other photos put the hand");
 }
 
 void HandDetectorOptions::Check() const {
@@ -236,29 +240,35 @@ HandDetection HandDetector::LandmarksInRoi(const cv::Mat& bgr, const HandRoi& ro
   return d;
 }
 
+std::optional<HandDetection> HandDetector::LandmarksFrom(const cv::Mat& bgr, const HandRoi& start) {
+  HandDetection d = LandmarksInRoi(bgr, start);
+  std::array<double, kNumHandJoints> stability;
+  stability.fill(1.0);
+  for (int pass = 0; pass < options_.refinement_passes; ++pass) {
+    if (d.presence < options_.presence_threshold) break;
+    HandDetection next = LandmarksInRoi(bgr, RoiFromLandmarks(d.points));
+    const double sigma = 0.05 * next.roi.size;
+    for (int i = 0; i < kNumHandJoints; ++i)
+      stability[i] = std::exp(-(next.points[i] - d.points[i]).squaredNorm() / (sigma * sigma));
+    d = next;
+  }
+  if (d.presence < options_.presence_threshold) return std::nullopt;
+  for (int i = 0; i < kNumHandJoints; ++i) {
+    const Eigen::Vector2d& p = d.points[i];
+    const bool inside = p.x() >= 0 && p.y() >= 0 && p.x() <= bgr.cols && p.y() <= bgr.rows;
+    d.confidence[i] = inside ? d.presence * stability[i] : 0;
+  }
+  return d;
+}
+
 std::vector<HandDetection> HandDetector::Detect(const cv::Mat& bgr) {
   std::vector<HandDetection> hands;
   for (const auto& [palm_roi, palm_score] : DetectPalms(bgr)) {
-    HandDetection d = LandmarksInRoi(bgr, palm_roi);
-    std::array<double, kNumHandJoints> stability;
-    stability.fill(1.0);
-    for (int pass = 0; pass < options_.refinement_passes; ++pass) {
-      if (d.presence < options_.presence_threshold) break;
-      HandDetection next = LandmarksInRoi(bgr, RoiFromLandmarks(d.points));
-      const double sigma = 0.05 * next.roi.size;
-      for (int i = 0; i < kNumHandJoints; ++i)
-        stability[i] = std::exp(-(next.points[i] - d.points[i]).squaredNorm() / (sigma * sigma));
-      d = next;
-    }
-    if (d.presence < options_.presence_threshold) continue;
-    for (int i = 0; i < kNumHandJoints; ++i) {
-      const Eigen::Vector2d& p = d.points[i];
-      const bool inside = p.x() >= 0 && p.y() >= 0 && p.x() <= bgr.cols && p.y() <= bgr.rows;
-      d.confidence[i] = inside ? d.presence * stability[i] : 0;
-    }
-    d.palm_roi = palm_roi;
-    d.palm_score = palm_score;
-    hands.push_back(d);
+    std::optional<HandDetection> d = LandmarksFrom(bgr, palm_roi);
+    if (!d) continue;
+    d->palm_roi = palm_roi;
+    d->palm_score = palm_score;
+    hands.push_back(*d);
   }
   std::stable_sort(hands.begin(), hands.end(), [](const HandDetection& a, const HandDetection& b) {
     return a.presence > b.presence;
@@ -272,16 +282,21 @@ std::vector<HandDetection> HandDetector::Detect(const cv::Mat& bgr) {
   return kept;
 }
 
-void DetectHandsParallel(
-    const std::filesystem::path& models_dir, const HandDetectorOptions& options, int num_images,
+namespace {
+
+// Runs work(detector, i) for i in [0, n) on NumThreads() threads, one detector (serial kernels)
+// per thread; done(i, image, hands) serialised. The first detector is built before any thread
+// starts, so that missing models fail at once.
+void ForEachImage(
+    const std::filesystem::path& models_dir, const HandDetectorOptions& options, int n,
     const std::function<cv::Mat(int)>& load,
+    const std::function<std::vector<HandDetection>(HandDetector&, int, const cv::Mat&)>& work,
     const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done) {
   options.Check();
   std::mutex pool_mutex, done_mutex;
   std::vector<std::unique_ptr<HandDetector>> pool;
-  // The first detector is built here, so that missing models fail before any thread starts.
   pool.push_back(std::make_unique<HandDetector>(models_dir, options));
-  ParallelFor(0, num_images, [&](int i) {
+  ParallelFor(0, n, [&](int i) {
     std::unique_ptr<HandDetector> detector;
     {
       std::lock_guard lock(pool_mutex);
@@ -293,7 +308,7 @@ void DetectHandsParallel(
     if (!detector) detector = std::make_unique<HandDetector>(models_dir, options);
     detector->SetKernelThreads(1);
     const cv::Mat image = load(i);
-    const std::vector<HandDetection> hands = detector->Detect(image);
+    const std::vector<HandDetection> hands = work(*detector, i, image);
     {
       std::lock_guard lock(done_mutex);
       done(i, image, hands);
@@ -301,6 +316,99 @@ void DetectHandsParallel(
     std::lock_guard lock(pool_mutex);
     pool.push_back(std::move(detector));
   });
+}
+
+}  // namespace
+
+void DetectHandsParallel(
+    const std::filesystem::path& models_dir, const HandDetectorOptions& options, int num_images,
+    const std::function<cv::Mat(int)>& load,
+    const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done) {
+  ForEachImage(
+      models_dir, options, num_images, load,
+      [](HandDetector& detector, int, const cv::Mat& image) { return detector.Detect(image); },
+      done);
+}
+
+namespace {
+
+double BoxDiagonal(const std::array<Eigen::Vector2d, kNumHandJoints>& points) {
+  Eigen::Vector2d lo = points[0], hi = points[0];
+  for (const Eigen::Vector2d& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
+  return (hi - lo).norm();
+}
+
+// The joints projected from other viewpoints are a guess (MediaPipe tracks from the previous
+// video frame, a near viewpoint): the start ROI is this much larger than the landmarks' ROI. Of
+// spread50's 4 photos without a palm the landmark model found 1 at 1x, 3 at 1.5x (the fourth
+// disagreed with its start).
+constexpr double kTrackedRoiMargin = 1.5;
+
+double MedianDistance(const HandDetection& hand,
+                      const std::array<Eigen::Vector2d, kNumHandJoints>& expected) {
+  std::array<double, kNumHandJoints> distances;
+  for (int j = 0; j < kNumHandJoints; ++j) distances[j] = (hand.points[j] - expected[j]).norm();
+  std::nth_element(distances.begin(), distances.begin() + kNumHandJoints / 2, distances.end());
+  return distances[kNumHandJoints / 2];
+}
+
+}  // namespace
+
+void TrackHandsParallel(
+    const std::filesystem::path& models_dir, const HandDetectorOptions& options,
+    const std::vector<TrackStart>& starts, const std::function<cv::Mat(int)>& load,
+    const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done) {
+  if (starts.empty()) return;
+  ForEachImage(
+      models_dir, options, static_cast<int>(starts.size()),
+      [&](int k) { return load(starts[k].image); },
+      [&](HandDetector& detector, int k, const cv::Mat& image) {
+        std::vector<HandDetection> hands;
+        const TrackStart& start = starts[k];
+        HandRoi roi = RoiFromLandmarks(start.expected);
+        roi.size *= kTrackedRoiMargin;
+        std::optional<HandDetection> d = detector.LandmarksFrom(image, roi);
+        const double disagreement =
+            d ? MedianDistance(*d, start.expected) / BoxDiagonal(start.expected) : 0;
+        spdlog::debug("keypoints2d: tracked into image {}: presence {:.2f}, {:.1f} % off",
+                      start.image, d ? d->presence : 0.0, 100 * disagreement);
+        if (d && disagreement <= Joints3dOptions{}.max_view_error) {
+          d->tracked = true;
+          hands.push_back(*d);
+        }
+        return hands;
+      },
+      [&](int k, const cv::Mat& image, const std::vector<HandDetection>& hands) {
+        done(starts[k].image, image, hands);
+      });
+}
+
+std::vector<TrackStart> TrackStartsFromOtherViews(const std::vector<JointView>& views) {
+  std::vector<TrackStart> starts;
+  Joints3dResult joints;
+  try {
+    joints = EstimateJoints3d(views, Joints3dOptions{});
+  } catch (const Error&) {
+    return starts;  // fewer than two views with a hand, or nothing triangulated
+  }
+  for (size_t v = 0; v < views.size(); ++v) {
+    const JointView& view = views[v];
+    if (!view.hands.empty()) continue;
+    TrackStart start;
+    start.image = static_cast<int>(v);
+    bool usable = true;
+    for (int j = 0; j < kNumHandJoints && usable; ++j) {
+      const Eigen::Vector3d p = view.cam_from_world * joints.joints[j].position;
+      usable = joints.joints[j].source != JointSource::kMissing && p.z() > 0;
+      if (usable) start.expected[j] = ImageFromCamera(view.camera, p);
+    }
+    auto inside = [&](const Eigen::Vector2d& p) {
+      return p.x() >= 0 && p.y() >= 0 && p.x() <= view.camera.width && p.y() <= view.camera.height;
+    };
+    if (usable && inside(start.expected[kWristJoint]) && inside(start.expected[DigitJoint(2, 0)]))
+      starts.push_back(start);
+  }
+  return starts;
 }
 
 }  // namespace handrig

@@ -40,7 +40,8 @@ json HandToJson(const HandDetection& h) {
           {"handedness_raw", h.handedness_raw},
           {"palm_score", h.palm_score},
           {"roi", RoiToJson(h.roi)},
-          {"palm_roi", RoiToJson(h.palm_roi)}};
+          {"palm_roi", RoiToJson(h.palm_roi)},
+          {"tracked", h.tracked}};
 }
 
 HandDetection HandFromJson(const json& j) {
@@ -61,6 +62,7 @@ HandDetection HandFromJson(const json& j) {
   h.palm_score = j.value("palm_score", 0.0);
   h.roi = RoiFromJson(j.at("roi"));
   if (j.contains("palm_roi")) h.palm_roi = RoiFromJson(j.at("palm_roi"));
+  h.tracked = j.value("tracked", false);
   return h;
 }
 

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdlib>
+#include <map>
 #include <opencv2/imgproc.hpp>
 
 #include "handrig/core/error.h"
@@ -34,7 +35,7 @@ double MedianError(const HandDetection& d, const testing::GtView& v) {
 TEST(HandDetectorOptions, DefaultsPassAndBadValuesAreNamed) {
   HandDetectorOptions o;
   EXPECT_NO_THROW(o.Check());
-  EXPECT_EQ(FieldsOf(o).size(), 8u);
+  EXPECT_EQ(FieldsOf(o).size(), 9u);
   o.max_hands = 0;
   try {
     o.Check();
@@ -224,6 +225,62 @@ TEST(HandDetector, ParallelDetectionEqualsSequential) {
     for (int j = 0; j < kNumHandJoints; ++j)
       EXPECT_NEAR((parallel[i][0].points[j] - sequential[0].points[j]).norm(), 0, 1e-3);
   }
+}
+
+// The sample's views 3 and 9 look at the hand from low on its side: the palm detector finds no
+// palm there. Started where the other photos put the hand (here its GT joints, as keypoints2d
+// projects the joints triangulated from the other views), the landmark model finds it in view 9,
+// 8.5 % of the box diagonal off (views with a palm: at most 8 %, median 4 %). In view 3 it finds a
+// confident but wrong hand (presence 0.72, 24 % off), which disagrees with the start and is
+// dropped.
+TEST(HandDetector, TracksTheHandIntoViewsWithoutAPalm) {
+  const testing::GtCapture capture = testing::LoadGtCapture(kHand24);
+  std::vector<TrackStart> starts;
+  std::vector<const testing::GtView*> views;
+  for (const testing::GtView& v : capture.views) {
+    if (v.name != "view_003.jpg" && v.name != "view_009.jpg") continue;
+    ASSERT_TRUE(Detector().Detect(testing::ReadDisplayImage(v.path)).empty()) << v.name;
+    starts.push_back({static_cast<int>(views.size()), v.joints});
+    views.push_back(&v);
+  }
+  ASSERT_EQ(starts.size(), 2u);
+  std::map<std::string, std::vector<HandDetection>> found;
+  TrackHandsParallel(
+      kModels, HandDetectorOptions{}, starts,
+      [&](int i) { return testing::ReadDisplayImage(views[i]->path); },
+      [&](int i, const cv::Mat&, const std::vector<HandDetection>& hands) {
+        found[views[i]->name] = hands;
+      });
+  ASSERT_EQ(found.size(), 2u);
+  EXPECT_TRUE(found["view_003.jpg"].empty());
+  ASSERT_EQ(found["view_009.jpg"].size(), 1u);
+  const HandDetection& hand = found["view_009.jpg"][0];
+  const double rel = MedianError(hand, *views[1]) / views[1]->BoxDiagonal();
+  std::printf("  view_009.jpg: tracked, presence %.2f, median error %.1f%%\n", hand.presence,
+              100 * rel);
+  EXPECT_TRUE(hand.tracked);
+  EXPECT_EQ(hand.palm_score, 0);
+  EXPECT_GT(hand.presence, 0.5);
+  EXPECT_LE(rel, 0.10);
+}
+
+// A start far from where the hand is (the other photos' hand misplaced by half the image) finds
+// no hand that agrees with it, so nothing is kept.
+TEST(HandDetector, TrackingKeepsNoHandAwayFromItsStart) {
+  const testing::GtCapture capture = testing::LoadGtCapture(kHand24);
+  const testing::GtView& v = capture.views[3];
+  ASSERT_EQ(v.name, "view_003.jpg");
+  TrackStart start{0, v.joints};
+  for (Eigen::Vector2d& p : start.expected) p.x() += (p.x() < v.width / 2 ? 0.45 : -0.45) * v.width;
+  int calls = 0;
+  TrackHandsParallel(
+      kModels, HandDetectorOptions{}, {start},
+      [&](int) { return testing::ReadDisplayImage(v.path); },
+      [&](int, const cv::Mat&, const std::vector<HandDetection>& hands) {
+        ++calls;
+        EXPECT_TRUE(hands.empty());
+      });
+  EXPECT_EQ(calls, 1);
 }
 
 TEST(Keypoints2dJson, RoundTripsAndRejectsOtherDocuments) {

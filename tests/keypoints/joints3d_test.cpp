@@ -10,6 +10,7 @@
 #include "handrig/geometry/raycast.h"
 #include "handrig/io/colmap_model.h"
 #include "handrig/io/ply.h"
+#include "handrig/keypoints/hand_detector.h"
 
 namespace handrig {
 namespace {
@@ -103,6 +104,26 @@ TEST(EstimateJoints3d, RecoversJointsFromNoisyKeypoints) {
   EXPECT_NEAR(result.metres_per_unit, 1, 0.05);
   EXPECT_EQ(result.views_used.size(), 24u);
   EXPECT_TRUE(result.views_rejected.empty());
+}
+
+// Views without a hand get the joints triangulated from the others, projected: within a few
+// pixels of the GT joints (the proportions move the bases of this GT hand by under a
+// millimetre). Views with a hand get none, and with one view left there is nothing to triangulate.
+TEST(TrackStartsFromOtherViews, ProjectsTheOtherViewsJointsIntoViewsWithoutAHand) {
+  auto views = ProjectedViews(1.5);
+  const std::vector<JointView> truth = ProjectedViews(0);
+  views[3].hands.clear();
+  views[11].hands.clear();
+  const std::vector<TrackStart> starts = TrackStartsFromOtherViews(views);
+  ASSERT_EQ(starts.size(), 2u);
+  EXPECT_EQ(starts[0].image, 3);
+  EXPECT_EQ(starts[1].image, 11);
+  for (const TrackStart& start : starts)
+    for (int j = 0; j < kNumHandJoints; ++j)
+      EXPECT_LT((start.expected[j] - truth[start.image].hands[0].points[j]).norm(), 4.0)
+          << HandJointName(j) << " in view " << start.image;
+  for (size_t v = 1; v < views.size(); ++v) views[v].hands.clear();
+  EXPECT_TRUE(TrackStartsFromOtherViews(views).empty());
 }
 
 TEST(EstimateJoints3d, IgnoresSecondHandsSwappedFingersAndWrongLabels) {

@@ -17,6 +17,11 @@
 //     mean of the middle MCP and of the mean of index and ring MCP), scaled 2.0, shifted -0.1,
 //     squared; the landmark model runs again on it.
 //  (When no palm is found, step 1 is repeated on overlapping tiles, see tile_search.)
+//  Photos in which no palm is found at all then get MediaPipe's tracking, across photos instead
+//  of video frames (track_missed_views): the hand's joints, triangulated from the other photos,
+//  are projected into the photo, and steps 3-4 run on the ROI of the projected joints
+//  (TrackStartsFromOtherViews, TrackHandsParallel). A palm is hard to see from behind the
+//  wrist or along the fingers; the landmark model still finds the hand there.
 //  Hands whose final presence is below presence_threshold are dropped; of two hands whose
 //  landmark boxes overlap by more than duplicate_iou the one with the lower presence is dropped.
 //
@@ -40,6 +45,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -60,6 +66,7 @@ struct HandDetectorOptions {
   // of 0.75 x the short side: the 192 px palm input loses hands that fill less than ~1/5 of a
   // photo (measured on the synthetic captures at 1600x1200).
   bool tile_search = true;
+  bool track_missed_views = true;  // photos without a palm: search where the others put the hand
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming keypoints2d.<option>
@@ -81,6 +88,7 @@ struct HandDetection : HandObservation {
   HandRoi palm_roi;                        // the ROI from the palm detection
   double palm_score = 0;                   // palm detection score, [0, 1]
   double handedness_raw = 0;  // the model's raw handedness output (MediaPipe: score of "Left")
+  bool tracked = false;       // found from the other photos' hand (no palm here; palm fields 0)
 };
 
 struct PalmDetection;
@@ -109,6 +117,11 @@ class HandDetector {
   // Landmarks on a given ROI (one pass, no refinement); presence etc. filled, palm fields zero.
   HandDetection LandmarksInRoi(const cv::Mat& bgr_image, const HandRoi& roi);
 
+  // Steps 3-4 from `start`: the landmark model on it, then refinement_passes times on the ROI of
+  // the landmarks; per-point confidence as in the header comment. nullopt when the presence falls
+  // below presence_threshold. Palm fields zero.
+  std::optional<HandDetection> LandmarksFrom(const cv::Mat& bgr_image, const HandRoi& start);
+
   // Threads of the model kernels: 0 = ParallelFor over NumThreads() (default), 1 = serial (use
   // when running one detector per thread, see DetectHandsParallel).
   void SetKernelThreads(int n) { kernel_threads_ = n; }
@@ -136,6 +149,29 @@ class HandDetector {
 void DetectHandsParallel(
     const std::filesystem::path& models_dir, const HandDetectorOptions& options, int num_images,
     const std::function<cv::Mat(int)>& load,
+    const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done);
+
+// Where the other photos put the hand in a photo without one: the 21 joints projected (px).
+struct TrackStart {
+  int image = 0;  // index of the image
+  std::array<Eigen::Vector2d, kNumHandJoints> expected;
+};
+
+// For each view without a hand, the hand's 21 joints triangulated from the views with a hand
+// (EstimateJoints3d with its default options, without depth) and projected into it. None for
+// views in which a joint is missing or behind the camera or the wrist or middle MCP falls
+// outside the image, and none at all when the joints cannot be triangulated (fewer than two
+// views with a hand). TrackStart::image indexes `views`.
+std::vector<TrackStart> TrackStartsFromOtherViews(const std::vector<JointView>& views);
+
+// MediaPipe's tracking across photos: for each start, LandmarksFrom(RoiFromLandmarks(expected))
+// on its image, kept when its landmarks agree with `expected` (median distance at most
+// Joints3dOptions{}.max_view_error of the expected hand's box diagonal, the limit at which
+// keypoints3d drops a view) and marked `tracked`. done(start.image, image, hands) as in
+// DetectHandsParallel (hands empty when nothing was kept).
+void TrackHandsParallel(
+    const std::filesystem::path& models_dir, const HandDetectorOptions& options,
+    const std::vector<TrackStart>& starts, const std::function<cv::Mat(int)>& load,
     const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done);
 
 // ---- Pieces of the pipeline, exposed for tests ----------------------------------------------
@@ -187,7 +223,7 @@ struct ImageHands {
 // {"format": "handrig.keypoints2d", "version": 1, "pixel_convention": ..., "joint_names": [...],
 //  "images": [{"name", "width", "height", "hands": [{"points": [[x, y] x21], "confidence",
 //  "z", "presence", "handedness", "handedness_score", "handedness_raw", "palm_score",
-//  "roi": {"center", "size", "rotation"}, "palm_roi": {...}}]}]}
+//  "roi": {"center", "size", "rotation"}, "palm_roi": {...}, "tracked"}]}]}
 nlohmann::json ToJson(const std::vector<ImageHands>& images);
 // Throws Error when the JSON is not such a document.
 std::vector<ImageHands> ImageHandsFromJson(const nlohmann::json& json);
