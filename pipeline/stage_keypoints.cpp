@@ -40,10 +40,6 @@ cv::Mat Downscaled(const cv::Mat& image, int max_side) {
   return out;
 }
 
-}  // namespace
-
-namespace {
-
 // The views of the registered images with their hands, for triangulating them (no depth).
 std::vector<JointView> ViewsWithHands(const SparseModel& model,
                                       const std::vector<Image>& registered,

@@ -318,20 +318,6 @@ void ForEachImage(
   });
 }
 
-}  // namespace
-
-void DetectHandsParallel(
-    const std::filesystem::path& models_dir, const HandDetectorOptions& options, int num_images,
-    const std::function<cv::Mat(int)>& load,
-    const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done) {
-  ForEachImage(
-      models_dir, options, num_images, load,
-      [](HandDetector& detector, int, const cv::Mat& image) { return detector.Detect(image); },
-      done);
-}
-
-namespace {
-
 double BoxDiagonal(const std::array<Eigen::Vector2d, kNumHandJoints>& points) {
   Eigen::Vector2d lo = points[0], hi = points[0];
   for (const Eigen::Vector2d& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
@@ -353,6 +339,16 @@ double MedianDistance(const HandDetection& hand,
 }
 
 }  // namespace
+
+void DetectHandsParallel(
+    const std::filesystem::path& models_dir, const HandDetectorOptions& options, int num_images,
+    const std::function<cv::Mat(int)>& load,
+    const std::function<void(int, const cv::Mat&, const std::vector<HandDetection>&)>& done) {
+  ForEachImage(
+      models_dir, options, num_images, load,
+      [](HandDetector& detector, int, const cv::Mat& image) { return detector.Detect(image); },
+      done);
+}
 
 void TrackHandsParallel(
     const std::filesystem::path& models_dir, const HandDetectorOptions& options,
