@@ -19,6 +19,8 @@ METRICS = [
     ("sfm", "centre_error_mm.max_mm", "centre max mm", "{:.2f}"),
     ("depth", "abs_error_mm.median_mm", "depth med mm", "{:.2f}"),
     ("depth", "within_1mm", "depth ≤1mm", "{:.0%}"),
+    ("depth", "completeness", "depth compl", "{:.0%}"),
+    ("depth", "off_by_more_than_5mm", "depth >5mm", "{:.1%}"),
     ("fused", "mean_mm", "fused mean mm", "{:.2f}"),
     ("mesh", "accuracy_mm.mean_mm", "mesh acc mm", "{:.2f}"),
     ("mesh", "hausdorff_mm", "Hausdorff mm", "{:.1f}"),

@@ -59,15 +59,19 @@ DepthMetrics SummariseDepthErrors(const DepthErrors& errors) {
       errors.hand_pixels == 0 ? 0 : static_cast<double>(abs_errors.size()) / errors.hand_pixels;
   metrics.within_1mm = FractionWithin(abs_errors, 0.001);
   metrics.within_2mm = FractionWithin(abs_errors, 0.002);
+  metrics.off_by_more_than_5mm = abs_errors.empty() ? 0 : 1 - FractionWithin(abs_errors, 0.005);
   metrics.abs_error_m = ComputeErrorStats(std::move(abs_errors));
   return metrics;
 }
 
 nlohmann::json ToJson(const DepthMetrics& m) {
-  return {
-      {"num_images", m.num_images},     {"hand_pixels", m.hand_pixels},
-      {"completeness", m.completeness}, {"within_1mm", m.within_1mm},
-      {"within_2mm", m.within_2mm},     {"abs_error_mm", StatsToJson(m.abs_error_m, 1e3, "_mm")}};
+  return {{"num_images", m.num_images},
+          {"hand_pixels", m.hand_pixels},
+          {"completeness", m.completeness},
+          {"within_1mm", m.within_1mm},
+          {"within_2mm", m.within_2mm},
+          {"off_by_more_than_5mm", m.off_by_more_than_5mm},
+          {"abs_error_mm", StatsToJson(m.abs_error_m, 1e3, "_mm")}};
 }
 
 }  // namespace handrig

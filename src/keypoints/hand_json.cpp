@@ -145,9 +145,10 @@ cv::Mat DrawOverlay(const cv::Mat& bgr_image, const std::vector<HandDetection>& 
       cv::circle(out, pt(h.points[i]), static_cast<int>(std::lround(4 * scale)),
                  cv::Scalar(0, 255 * c, 255 * (1 - c)), cv::FILLED, cv::LINE_AA);
     }
-    char label[64];
-    std::snprintf(label, sizeof label, "%s %.2f  presence %.2f", EnumToString(h.handedness).c_str(),
-                  h.handedness_score, h.presence);
+    char label[80];
+    std::snprintf(label, sizeof label, "%s %.2f  presence %.2f%s",
+                  EnumToString(h.handedness).c_str(), h.handedness_score, h.presence,
+                  h.tracked ? "  tracked" : "");
     const Eigen::Vector2d top = RoiToImage(h.roi, {0, 0});
     cv::putText(out, label, pt(top) + cv::Point2d(0, -6 * scale), cv::FONT_HERSHEY_SIMPLEX,
                 0.6 * scale, {255, 255, 255}, thick, cv::LINE_AA);

@@ -53,6 +53,20 @@ TEST(DepthMetrics, NoReconstructedMapMeansZeroCompleteness) {
   EXPECT_EQ(m.hand_pixels, 48u);
   EXPECT_EQ(m.completeness, 0);
   EXPECT_EQ(m.abs_error_m.count, 0u);
+  EXPECT_EQ(m.off_by_more_than_5mm, 0);
+}
+
+// Issue 4's outlier measure: of 8 valid pixels, 2 are off by more than 5 mm (one at exactly 5 mm
+// is not); the pixels without depth do not count.
+TEST(DepthMetrics, FractionOffByMoreThanFiveMillimetres) {
+  DepthErrors errors;
+  errors.num_images = 1;
+  errors.hand_pixels = 10;
+  errors.errors_m = {0.0001, -0.0003, 0.0009, 0.002, -0.004, 0.005, 0.0051, -0.03};
+  const DepthMetrics m = SummariseDepthErrors(errors);
+  EXPECT_NEAR(m.completeness, 0.8, 1e-12);
+  EXPECT_NEAR(m.off_by_more_than_5mm, 0.25, 1e-12);
+  EXPECT_NEAR(m.within_1mm, 3.0 / 8, 1e-12);
 }
 
 }  // namespace

@@ -47,13 +47,14 @@ struct DepthMetrics {
   double completeness = 0;  // fraction of hand pixels with a valid reconstructed depth
   double within_1mm = 0;    // fraction of the valid hand pixels with |error| <= 1 mm
   double within_2mm = 0;
+  double off_by_more_than_5mm = 0;  // fraction of the valid hand pixels with |error| > 5 mm
   ErrorStats abs_error_m;  // over the valid hand pixels
 };
 
 DepthMetrics SummariseDepthErrors(const DepthErrors& errors);
 
-// Keys: num_images, hand_pixels, completeness, within_1mm, within_2mm, abs_error_mm {median_mm,
-// mean_mm, p95_mm, max_mm}.
+// Keys: num_images, hand_pixels, completeness, within_1mm, within_2mm, off_by_more_than_5mm,
+// abs_error_mm {median_mm, mean_mm, p95_mm, max_mm}.
 nlohmann::json ToJson(const DepthMetrics& metrics);
 
 }  // namespace handrig
