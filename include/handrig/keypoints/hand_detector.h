@@ -20,8 +20,8 @@
 //  Photos in which no palm is found at all then get MediaPipe's tracking, across photos instead
 //  of video frames (track_missed_views): the hand's joints, triangulated from the other photos,
 //  are projected into the photo, and steps 3-4 run on the ROI of the projected joints
-//  (TrackStartsFromOtherViews, TrackHandsParallel). A palm is hard to see from behind the
-//  wrist or along the fingers; the landmark model still finds the hand there.
+//  (TrackStartsFromOtherViews, TrackHandsParallel). A palm is hard to see from low on the
+//  hand's side or from behind the wrist; the landmark model often still finds the hand there.
 //  Hands whose final presence is below presence_threshold are dropped; of two hands whose
 //  landmark boxes overlap by more than duplicate_iou the one with the lower presence is dropped.
 //
@@ -164,11 +164,11 @@ struct TrackStart {
 // views with a hand). TrackStart::image indexes `views`.
 std::vector<TrackStart> TrackStartsFromOtherViews(const std::vector<JointView>& views);
 
-// MediaPipe's tracking across photos: for each start, LandmarksFrom(RoiFromLandmarks(expected))
-// on its image, kept when its landmarks agree with `expected` (median distance at most
-// Joints3dOptions{}.max_view_error of the expected hand's box diagonal, the limit at which
-// keypoints3d drops a view) and marked `tracked`. done(start.image, image, hands) as in
-// DetectHandsParallel (hands empty when nothing was kept).
+// MediaPipe's tracking across photos: for each start, LandmarksFrom on its image from
+// RoiFromLandmarks(expected) enlarged 1.5x (the projection is a guess), kept when its landmarks
+// agree with `expected` (median distance at most Joints3dOptions{}.max_view_error of the expected
+// hand's box diagonal, the limit at which keypoints3d drops a view) and marked `tracked`.
+// done(start.image, image, hands) as in DetectHandsParallel (hands empty when nothing was kept).
 void TrackHandsParallel(
     const std::filesystem::path& models_dir, const HandDetectorOptions& options,
     const std::vector<TrackStart>& starts, const std::function<cv::Mat(int)>& load,
