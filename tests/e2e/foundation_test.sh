@@ -47,6 +47,12 @@ check "eval exits 0" test $? -eq 0
 mpjpe=$(json "$tmp/eval.json" "m['joints']['mpjpe_mm']")
 echo "joints: MPJPE $mpjpe mm, PCK@10mm $(json "$tmp/eval.json" "m['joints']['pck_10mm']")"
 check "3D joints MPJPE < 12 mm" /usr/bin/python3 -c "import sys; sys.exit(not $mpjpe < 12)"
+# The palm detector misses 2 of the sample's 24 views; tracking from the other photos finds 1.
+detected=$(json "$tmp/eval.json" "m['keypoints2d']['detected_fraction']")
+error2d=$(json "$tmp/eval.json" "m['keypoints2d']['median_error_fraction']")
+echo "keypoints2d: hand detected in $detected of the fully visible views, median error $error2d of the hand box"
+check "2D: the hand in >= 95 % of the fully visible views" /usr/bin/python3 -c "import sys; sys.exit(not $detected >= 0.95)"
+check "2D: median error <= 4 % of the hand box" /usr/bin/python3 -c "import sys; sys.exit(not $error2d <= 0.04)"
 echo "mesh: $(json "$ws/manifest.json" "m['stages']['mesh']['summary']")"
 check "mesh is one component" test "$(json "$ws/manifest.json" "m['stages']['mesh']['summary']['components']")" -eq 1
 # Watertightness is reported, not asserted: on this coarse 400 px cloud the table-plane clip
