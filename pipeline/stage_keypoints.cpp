@@ -40,22 +40,16 @@ cv::Mat Downscaled(const cv::Mat& image, int max_side) {
   return out;
 }
 
-// The views of the registered images with their hands, for triangulating them (no depth).
-std::vector<JointView> ViewsWithHands(const SparseModel& model,
-                                      const std::vector<Image>& registered,
-                                      const std::vector<ImageHands>& images) {
-  std::vector<JointView> views;
-  for (size_t i = 0; i < registered.size(); ++i) {
-    JointView view{
-        registered[i].name,
-        model.cameras.at(registered[i].camera_id),
-        {registered[i].cam_from_world_rotation, registered[i].cam_from_world_translation},
-        {},
-        {}};
-    for (const HandDetection& hand : images[i].hands) view.hands.push_back(hand);
-    views.push_back(std::move(view));
-  }
-  return views;
+// A registered image as a view for triangulation, with its hands and no depth map.
+JointView ViewOf(const SparseModel& model, const Image& image,
+                 const std::vector<HandDetection>& hands) {
+  JointView view{image.name,
+                 model.cameras.at(image.camera_id),
+                 {image.cam_from_world_rotation, image.cam_from_world_translation},
+                 {},
+                 {}};
+  for (const HandDetection& hand : hands) view.hands.push_back(hand);
+  return view;
 }
 
 }  // namespace
@@ -93,8 +87,10 @@ StageResult RunKeypoints2dStage(StageContext& ctx) {
 
   int tracked = 0;
   if (options.track_missed_views) {
-    const std::vector<TrackStart> starts =
-        TrackStartsFromOtherViews(ViewsWithHands(model, registered, images));
+    std::vector<JointView> views;
+    for (size_t i = 0; i < registered.size(); ++i)
+      views.push_back(ViewOf(model, registered[i], images[i].hands));
+    const std::vector<TrackStart> starts = TrackStartsFromOtherViews(views);
     TrackHandsParallel(ModelsDir(), options, starts, load,
                        [&](int i, const cv::Mat& bgr, const std::vector<HandDetection>& hands) {
                          if (hands.empty()) return;
@@ -136,12 +132,7 @@ StageResult RunKeypoints3dStage(StageContext& ctx) {
   std::vector<JointView> views;
   int without_depth = 0;
   for (const Image& image : ImagesInOrder(model)) {
-    JointView view{image.name,
-                   model.cameras.at(image.camera_id),
-                   {image.cam_from_world_rotation, image.cam_from_world_translation},
-                   {},
-                   {}};
-    for (const HandDetection& hand : detected[image.name]) view.hands.push_back(hand);
+    JointView view = ViewOf(model, image, detected[image.name]);
     if (!view.hands.empty()) {
       view.depth = ReadDepthMap(ctx, image.name);
       without_depth += view.depth.width == 0;

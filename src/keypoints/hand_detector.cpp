@@ -318,12 +318,6 @@ void ForEachImage(
   });
 }
 
-double BoxDiagonal(const std::array<Eigen::Vector2d, kNumHandJoints>& points) {
-  Eigen::Vector2d lo = points[0], hi = points[0];
-  for (const Eigen::Vector2d& p : points) lo = lo.cwiseMin(p), hi = hi.cwiseMax(p);
-  return (hi - lo).norm();
-}
-
 // The joints projected from other viewpoints are a guess (MediaPipe tracks from the previous
 // video frame, a near viewpoint): the start ROI is this much larger than the landmarks' ROI. Of
 // spread50's 4 photos without a palm the landmark model found 1 at 1x, 3 at 1.5x (the fourth
@@ -365,7 +359,7 @@ void TrackHandsParallel(
         roi.size *= kTrackedRoiMargin;
         std::optional<HandDetection> d = detector.LandmarksFrom(image, roi);
         const double disagreement =
-            d ? MedianDistance(*d, start.expected) / BoxDiagonal(start.expected) : 0;
+            d ? MedianDistance(*d, start.expected) / HandSizePx(start.expected) : 0;
         spdlog::debug("keypoints2d: tracked into image {}: presence {:.2f}, {:.1f} % off",
                       start.image, d ? d->presence : 0.0, 100 * disagreement);
         if (d && disagreement <= Joints3dOptions{}.max_view_error) {
@@ -381,6 +375,8 @@ void TrackHandsParallel(
 
 std::vector<TrackStart> TrackStartsFromOtherViews(const std::vector<JointView>& views) {
   std::vector<TrackStart> starts;
+  if (std::all_of(views.begin(), views.end(), [](const JointView& v) { return !v.hands.empty(); }))
+    return starts;  // nothing to track into: no triangulation
   Joints3dResult joints;
   try {
     joints = EstimateJoints3d(views, Joints3dOptions{});

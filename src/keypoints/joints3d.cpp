@@ -133,15 +133,6 @@ struct Observation {
   double threshold_px = 0;  // inlier limit in this view
 };
 
-double HandSizePx(const HandObservation& hand) {
-  Eigen::Vector2d lo = hand.points[0], hi = hand.points[0];
-  for (const auto& p : hand.points) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  return (hi - lo).norm();
-}
-
 double ReprojectionError(const JointView& view, const Eigen::Vector3d& point,
                          const Eigen::Vector2d& pixel) {
   Eigen::Vector2d projected;
@@ -362,7 +353,7 @@ class Reconstruction {
   // median reprojection error, or infinity when too many of its joints are far off (two fingers
   // swapped leave the median small but a third of the joints wrong).
   double ViewError(const JointView& view, const HandObservation& hand) const {
-    const double size = HandSizePx(hand);
+    const double size = HandSizePx(hand.points);
     std::vector<double> errors;
     for (int j = 0; j < kNumHandJoints; ++j)
       if (result_.joints[j].source == JointSource::kTriangulated)
@@ -389,8 +380,8 @@ class Reconstruction {
       if (chosen_[v] < 0) continue;
       const HandObservation& hand = views_[v].hands[chosen_[v]];
       if (hand.confidence[joint] < options_.min_point_confidence) continue;
-      const double threshold =
-          std::max(options_.min_inlier_threshold_px, options_.inlier_threshold * HandSizePx(hand));
+      const double threshold = std::max(options_.min_inlier_threshold_px,
+                                        options_.inlier_threshold * HandSizePx(hand.points));
       obs.push_back({static_cast<int>(v), hand.points[joint], hand.confidence[joint], threshold});
     }
     return obs;
@@ -591,6 +582,15 @@ nlohmann::json ToJson(const Joints3dResult& result) {
           {"views_used", result.views_used},
           {"views_rejected", result.views_rejected},
           {"warnings", result.warnings}};
+}
+
+double HandSizePx(const std::array<Eigen::Vector2d, kNumHandJoints>& points) {
+  Eigen::Vector2d lo = points[0], hi = points[0];
+  for (const Eigen::Vector2d& p : points) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  return (hi - lo).norm();
 }
 
 }  // namespace handrig

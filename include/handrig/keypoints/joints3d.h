@@ -128,6 +128,10 @@ nlohmann::json ToJson(const Joints3dResult& result);
 // is missing.
 double MiddleFingerChainLength(const std::array<Joint3d, kNumHandJoints>& joints);
 
+// A hand's 2D size: the diagonal of its 21 points' bounding box, px. Thresholds that compare
+// keypoints (view agreement, RANSAC inliers, tracking) are fractions of it.
+double HandSizePx(const std::array<Eigen::Vector2d, kNumHandJoints>& points);
+
 // Linear (DLT) triangulation of one point from two or more views; pixels as above. Returns false
 // when the point is behind a camera or the system is degenerate.
 bool TriangulatePoint(const std::vector<const Camera*>& cameras,
