@@ -56,6 +56,13 @@ StageResult RunMvsStage(StageContext& ctx) {
     return ReadViewMaps(stereo, name, MapKind::kPhotometric, depth, normal);
   };
   const MvsSummary summary = RunMvs(scene, options, on_view, reload);
+  const MapKind final_kind = options.geom_consistency ? MapKind::kGeometric : MapKind::kPhotometric;
+  const FreeSpaceSummary free_space = FilterFreeSpaceViolations(
+      scene, options, final_kind,
+      [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
+        return ReadViewMaps(stereo, name, final_kind, depth, normal);
+      },
+      on_view);
   WriteStereoConfigs(stereo, summary);
 
   long valid = 0, roi_pixels = 0;
@@ -75,14 +82,19 @@ StageResult RunMvsStage(StageContext& ctx) {
   const double per_view = summary.seconds / std::max<size_t>(1, summary.views.size());
   result.summary = {{"views", summary.views.size()},
                     {"views_with_depth", with_depth},
-                    {"valid_pixels", valid},
+                    {"valid_pixels", valid - free_space.pixels_zeroed},
+                    {"free_space_zeroed_pixels", free_space.pixels_zeroed},
+                    {"free_space_seconds", free_space.seconds},
                     {"roi_pixels", roi_pixels},
                     {"views_with_hand_box", hand_boxes},
                     {"fusion_input_type", summary.fusion_input_type},
                     {"seconds_per_view", per_view},
                     {"warnings", summary.warnings}};
-  result.line = fmt::format("{} of {} views with depth, {:.1f} M valid pixels, {:.1f} s per view",
-                            with_depth, summary.views.size(), valid / 1e6, per_view);
+  result.line = fmt::format(
+      "{} of {} views with depth, {:.1f} M valid pixels ({:.2f} M behind surfaces that other "
+      "views saw dropped, {:.1f} s), {:.1f} s per view",
+      with_depth, summary.views.size(), (valid - free_space.pixels_zeroed) / 1e6,
+      free_space.pixels_zeroed / 1e6, free_space.seconds, per_view);
   return result;
 }
 

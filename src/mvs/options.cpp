@@ -45,6 +45,10 @@ void MvsOptions::Describe(Fields& f) {
     "speckles: zero connected depth segments smaller than this, px (0 = off)");
   f("filter_segment_max_rel_diff", filter_segment_max_rel_diff,
     "speckles: neighbours whose depths differ by less than this fraction are connected");
+  f("filter_free_space_min_views", filter_free_space_min_views,
+    "free space: zero a depth when this many other views saw a surface in front of it (0 = off)");
+  f("filter_free_space_rel_gap", filter_free_space_rel_gap,
+    "free space: a surface counts as in front when nearer by this fraction of the depth");
   f("roi", roi, "full: whole image; hand: box around the foreground sparse points");
   f("roi_margin", roi_margin, "hand ROI margin, fraction of the box size per side");
   f("max_cached_views", max_cached_views,
@@ -89,6 +93,10 @@ void MvsOptions::Check() const {
   Require(filter_edge_max_rel_jump > 0, "mvs.filter_edge_max_rel_jump", "> 0");
   Require(filter_min_segment_px >= 0, "mvs.filter_min_segment_px", ">= 0");
   Require(filter_segment_max_rel_diff > 0, "mvs.filter_segment_max_rel_diff", "> 0");
+  Require(filter_free_space_min_views >= 0 && filter_free_space_min_views <= 1000,
+          "mvs.filter_free_space_min_views", "in [0, 1000]");
+  Require(filter_free_space_rel_gap > 0 && filter_free_space_rel_gap < 1,
+          "mvs.filter_free_space_rel_gap", "in (0, 1)");
   Require(roi_margin >= 0 && roi_margin <= 1, "mvs.roi_margin", "in [0, 1]");
   Require(max_cached_views > num_source_views, "mvs.max_cached_views", "> num_source_views");
 }

@@ -938,6 +938,40 @@ class MvsRun {
 
 }  // namespace
 
+FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOptions& options,
+                                           MapKind kind, const MvsMapLoader& load,
+                                           const MvsViewCallback& on_view) {
+  options.Check();
+  const auto start = std::chrono::steady_clock::now();
+  FreeSpaceSummary summary;
+  if (options.filter_free_space_min_views <= 0) return summary;
+  const size_t nv = scene.views.size();
+  std::vector<std::optional<PosedView>> views(nv);
+  std::vector<std::vector<Eigen::Vector3f>> points(nv);
+  for (size_t v = 0; v < nv; ++v) {
+    FloatMap depth;
+    if (!load(scene.views[v].name, &depth, nullptr)) continue;
+    const Image& image = scene.sparse.images.at(scene.views[v].image_id);
+    const Camera& camera = scene.sparse.cameras.at(image.camera_id);
+    views[v] = PosedView{ScaledPinhole(camera, depth.width, depth.height), CamFromWorld(image)};
+    points[v] = WorldPoints(*views[v], depth);
+    summary.pixels_valid += static_cast<long>(points[v].size());
+  }
+  const FreeSpaceOptions filter{options.filter_free_space_min_views,
+                                options.filter_free_space_rel_gap};
+  for (size_t v = 0; v < nv; ++v) {
+    FloatMap depth, normal;
+    if (!views[v] || !load(scene.views[v].name, &depth, &normal)) continue;
+    std::vector<const std::vector<Eigen::Vector3f>*> others;
+    for (size_t o = 0; o < nv; ++o)
+      if (o != v && views[o]) others.push_back(&points[o]);
+    summary.pixels_zeroed += RemoveFreeSpaceViolations(*views[v], others, filter, &depth, &normal);
+    if (on_view) on_view({kind, scene.views[v].name, {}, depth, normal, CountValid(depth)});
+  }
+  summary.seconds = SecondsSince(start);
+  return summary;
+}
+
 MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
                   const MvsViewCallback& on_view, const MvsMapLoader& load_photometric) {
   options.Check();

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -366,6 +367,66 @@ int FilterByGeometricConsistency(const PosedView& ref, const std::vector<PosedVi
   int total = 0;
   for (int z : zeroed) total += z;
   return total;
+}
+
+std::vector<Eigen::Vector3f> WorldPoints(const PosedView& view, const FloatMap& depth) {
+  const Rigid3d world_from_cam = view.cam_from_world.Inverse();
+  std::vector<Eigen::Vector3f> points;
+  for (int row = 0; row < depth.height; ++row)
+    for (int col = 0; col < depth.width; ++col)
+      if (const float d = depth.at(row, col); d > 0)
+        points.push_back(
+            (world_from_cam * (d * CameraRayFromImage(view.camera, {col + 0.5, row + 0.5})))
+                .cast<float>());
+  return points;
+}
+
+int RemoveFreeSpaceViolations(const PosedView& ref,
+                              const std::vector<const std::vector<Eigen::Vector3f>*>& others,
+                              const FreeSpaceOptions& options, FloatMap* depth, FloatMap* normal) {
+  HR_CHECK(depth->width == ref.camera.width && depth->height == ref.camera.height,
+           "RemoveFreeSpaceViolations: the depth map is not the camera's size");
+  const Eigen::Matrix3f k = CalibrationMatrix(ref.camera).cast<float>();
+  const Eigen::Matrix3f r = ref.cam_from_world.rotation.toRotationMatrix().cast<float>();
+  const Eigen::Vector3f t = ref.cam_from_world.translation.cast<float>();
+  const float keep = static_cast<float>(1 - options.min_rel_gap);
+  const size_t num_pixels = static_cast<size_t>(depth->width) * depth->height;
+  std::vector<uint16_t> violations(num_pixels, 0);  // views that contradict the pixel
+  std::vector<uint8_t> violated(num_pixels);        // ... the current one does
+  constexpr int kChunk = 1 << 14;
+  for (const std::vector<Eigen::Vector3f>* other : others) {
+    const std::vector<Eigen::Vector3f>& points = *other;
+    std::fill(violated.begin(), violated.end(), 0);
+    const int num_chunks = static_cast<int>((points.size() + kChunk - 1) / kChunk);
+    ParallelFor(0, num_chunks, [&](int chunk) {
+      const size_t end = std::min(points.size(), static_cast<size_t>(chunk + 1) * kChunk);
+      for (size_t i = static_cast<size_t>(chunk) * kChunk; i < end; ++i) {
+        const Eigen::Vector3f x = r * points[i] + t;
+        if (x.z() <= 0) continue;
+        const Eigen::Vector3f p = k * x;
+        const int col = static_cast<int>(std::floor(p.x() / p.z()));
+        const int row = static_cast<int>(std::floor(p.y() / p.z()));
+        if (!depth->Contains(row, col)) continue;
+        const float d = depth->at(row, col);
+        if (d > 0 && x.z() < keep * d)
+          std::atomic_ref<uint8_t>(violated[depth->Index(row, col)])
+              .store(1, std::memory_order_relaxed);
+      }
+    });
+    for (size_t i = 0; i < num_pixels; ++i) violations[i] += violated[i];
+  }
+  int zeroed = 0;
+  for (int row = 0; row < depth->height; ++row) {
+    for (int col = 0; col < depth->width; ++col) {
+      if (violations[depth->Index(row, col)] < options.min_violations || !(depth->at(row, col) > 0))
+        continue;
+      depth->at(row, col) = 0;
+      if (normal)
+        for (int ch = 0; ch < 3; ++ch) normal->at(row, col, ch) = 0;
+      ++zeroed;
+    }
+  }
+  return zeroed;
 }
 
 namespace {

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 
 #include "handrig/mvs/mvs.h"
 #include "handrig/mvs/patch_match.h"
@@ -22,8 +23,11 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   options = MvsOptions();
   options.max_cached_views = options.num_source_views;  // the reference and its sources must fit
   EXPECT_THROW(options.Check(), InputError);
+  options = MvsOptions();
+  options.filter_free_space_rel_gap = 0;
+  EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 30u);
+  EXPECT_EQ(FieldsOf(o2).size(), 32u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");
@@ -275,6 +279,108 @@ TEST(GeometricFilter, RemovesInjectedOutliersAndKeepsTheSurface) {
   for (int r = 20; r < 100; ++r)
     for (int c = 30; c < 130; ++c, ++total) kept += depth.at(r, c) > 0;
   EXPECT_GT(kept, 0.9 * (total - 200)) << zeroed << " zeroed";
+}
+
+long CountValidPixels(const FloatMap& depth) {
+  return std::count_if(depth.data.begin(), depth.data.end(), [](float d) { return d > 0; });
+}
+
+// The world points of the given views' GT depth maps.
+std::vector<std::vector<Eigen::Vector3f>> GtPoints(const test::SyntheticScene& s,
+                                                   const std::vector<int>& views) {
+  std::vector<std::vector<Eigen::Vector3f>> points;
+  for (int v : views) points.push_back(WorldPoints(s.posed[v], s.gt_depth[v]));
+  return points;
+}
+
+std::vector<const std::vector<Eigen::Vector3f>*> Pointers(
+    const std::vector<std::vector<Eigen::Vector3f>>& points) {
+  std::vector<const std::vector<Eigen::Vector3f>*> out;
+  for (const auto& p : points) out.push_back(&p);
+  return out;
+}
+
+TEST(FreeSpaceFilter, DropsADepthBehindTheSurfaceTheOtherViewsSee) {
+  test::Surface plane;
+  plane.normal = Eigen::Vector3d(0.2, 0.1, -1).normalized();
+  const auto s = test::MakeScene(plane, 4, 8, 160, 120, 150, 1.0, 50);
+  FloatMap depth = s.gt_depth[1];
+  // A highlight's mirror image: a patch matched 2 % behind the surface.
+  for (int r = 50; r < 70; ++r)
+    for (int c = 70; c < 90; ++c) depth.at(r, c) *= 1.02f;
+  const auto others = GtPoints(s, {0, 2, 3});
+  const int zeroed = RemoveFreeSpaceViolations(s.posed[1], Pointers(others), {}, &depth, nullptr);
+  int patch_zeroed = 0, rest_kept = 0, rest = 0;
+  for (int r = 0; r < 120; ++r) {
+    for (int c = 0; c < 160; ++c) {
+      const bool in_patch = r >= 50 && r < 70 && c >= 70 && c < 90;
+      if (in_patch) patch_zeroed += depth.at(r, c) == 0;
+      if (!in_patch && s.gt_depth[1].at(r, c) > 0) ++rest, rest_kept += depth.at(r, c) > 0;
+    }
+  }
+  // The patch's rim may be seen by fewer than two other views (the edge of their images).
+  EXPECT_GE(patch_zeroed, 380) << "of 400";
+  EXPECT_EQ(rest_kept, rest) << zeroed << " zeroed";
+}
+
+TEST(FreeSpaceFilter, OneDissentingViewIsNotEnough) {
+  test::Surface plane;
+  const auto s = test::MakeScene(plane, 3, 8, 160, 120, 150, 1.0, 50);
+  FloatMap depth = s.gt_depth[1];
+  for (int r = 50; r < 70; ++r)
+    for (int c = 70; c < 90; ++c) depth.at(r, c) *= 1.02f;
+  const auto others = GtPoints(s, {0});
+  EXPECT_EQ(RemoveFreeSpaceViolations(s.posed[1], Pointers(others), {}, &depth, nullptr), 0);
+  FreeSpaceOptions one;
+  one.min_violations = 1;
+  EXPECT_GT(RemoveFreeSpaceViolations(s.posed[1], Pointers(others), one, &depth, nullptr), 300);
+}
+
+TEST(FreeSpaceFilter, RunsOverEveryViewWithMapsAndEmitsThemFiltered) {
+  test::Surface plane;
+  const auto s = test::MakeScene(plane, 4, 8, 160, 120, 150, 1.0, 50);
+  std::map<std::string, FloatMap> maps;
+  for (size_t v = 0; v < 3; ++v) maps[s.scene.views[v].name] = s.gt_depth[v];  // view 3: none
+  FloatMap& deep = maps[s.scene.views[1].name];
+  for (int r = 50; r < 70; ++r)
+    for (int c = 70; c < 90; ++c) deep.at(r, c) *= 1.02f;
+  const auto load = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
+    if (!maps.count(name)) return false;
+    *depth = maps[name];
+    if (normal) *normal = FloatMap::Filled(depth->width, depth->height, 3, 0.5f);
+    return true;
+  };
+  std::map<std::string, MvsViewResult> emitted;
+  const FreeSpaceSummary summary =
+      FilterFreeSpaceViolations(s.scene, MvsOptions{}, MapKind::kGeometric, load,
+                                [&](const MvsViewResult& r) { emitted[r.name] = r; });
+  ASSERT_EQ(emitted.size(), 3u);
+  const MvsViewResult& filtered = emitted.at(s.scene.views[1].name);
+  EXPECT_EQ(filtered.kind, MapKind::kGeometric);
+  EXPECT_EQ(filtered.depth.at(60, 80), 0);
+  EXPECT_EQ(filtered.normal.at(60, 80, 2), 0);
+  EXPECT_GT(filtered.depth.at(60, 40), 0);
+  long valid = 0;
+  for (const auto& [name, depth] : maps) valid += CountValidPixels(depth);
+  EXPECT_EQ(summary.pixels_valid, valid);
+  EXPECT_GE(summary.pixels_zeroed, 380);
+  EXPECT_LE(summary.pixels_zeroed, 400);
+}
+
+TEST(FreeSpaceFilter, ASurfaceHiddenFromTheReferenceIsNoViolation) {
+  // A ball in front of a wall: the other views see parts of the wall that the ball hides from
+  // the reference, behind the reference's depths.
+  test::Surface wall, ball;
+  ball.shape = test::Surface::Shape::kSphere;
+  ball.centre = Eigen::Vector3d(0, 0, 0.8);
+  ball.radius = 0.06;
+  const auto s = test::MakeScene(test::Layers{{wall, ball}}, 5, 8, 160, 120, 150, 1.0, 50);
+  FloatMap depth = s.gt_depth[2], normal = FloatMap::Filled(160, 120, 3, 0.5f);
+  const auto others = GtPoints(s, {0, 1, 3, 4});
+  const int zeroed = RemoveFreeSpaceViolations(s.posed[2], Pointers(others), {}, &depth, &normal);
+  // Only pixels on the ball's outline, where a pixel's two neighbours differ by the whole step,
+  // may be hit by a point of the ball seen past its edge.
+  EXPECT_LT(zeroed, 60) << "of 19200";
 }
 
 // A near square (depth 1) on a far background (depth 2, plus a gentle slope that is no edge).

@@ -11,6 +11,9 @@
 //   MvsSummary summary = RunMvs(scene, options, [&](const MvsViewResult& r) {
 //     WriteViewMaps(stereo, r);  // depth_maps/<image>.<photometric|geometric>.bin and the same
 //   });                          // names in normal_maps/
+//   FilterFreeSpaceViolations(scene, options, MapKind::kGeometric, read_back, on_view);
+//                                         // the final maps again, less the depths behind surfaces
+//                                         // that other views saw (specular highlights)
 //   WriteStereoConfigs(stereo, summary);  // stereo/patch-match.cfg and stereo/fusion.cfg
 //
 // Then `colmap stereo_fusion --workspace_path WS/dense --input_type geometric` (or photometric
@@ -114,6 +117,17 @@ struct MvsOptions {
   // filter_segment_max_rel_diff) of fewer pixels than this are zeroed; 0 disables.
   int filter_min_segment_px = 0;
   double filter_segment_max_rel_diff = 0.005;
+  // Free space (patch_match.h, RemoveFreeSpaceViolations; FilterFreeSpaceViolations runs it on
+  // the final maps): a depth is zeroed when at least this many other views saw a surface point on
+  // its ray, nearer by more than filter_free_space_rel_gap of it. 0 disables. It removes the
+  // highlights' mirror images (nails, the backs of the fingers). Measured on the synthetic spread
+  // hand, 25 / 50 views: hand pixels within 1 mm 0.862 -> 0.911 / 0.805 -> 0.897, off by > 5 mm
+  // 1.9 -> 0.8 % / 2.5 -> 0.9 %, fused points > 2 mm off 4.1 -> 1.5 % / 3.6 -> 0.7 %, for a
+  // completeness of 0.773 -> 0.724 / 0.857 -> 0.731 (of the depths removed, 13 % were within
+  // 1 mm). Keeping a depth that more views agree with than contradict (Merrell et al.'s
+  // stability) removes a third as much: fused > 2 mm 2.8 / 2.2 %.
+  int filter_free_space_min_views = 2;
+  double filter_free_space_rel_gap = 0.005;
   // hand: each view's DenseView::roi (the 2D hand box, e.g. from the keypoints stage) widened by
   // roi_margin; a view without one gets the box of the hand's sparse points (those inside the
   // boxes of two other views), else the box around the sparse points above the table plane
@@ -194,6 +208,19 @@ using MvsViewCallback = std::function<void(const MvsViewResult&)>;
 // is wanted (a source view in the geometric pass: its normals, 3/4 of the bytes, are not used).
 using MvsMapLoader =
     std::function<bool(const std::string& name, FloatMap* depth, FloatMap* normal)>;
+
+// The visibility filter over the final maps of every view (those fusion reads, of `kind`):
+// `load` reads a view's maps back (false: the view has none and is skipped), `on_view` receives
+// each view's filtered maps. Memory: the valid depths of all views as world points (12 bytes per
+// valid pixel), and one view's maps.
+struct FreeSpaceSummary {
+  long pixels_zeroed = 0;
+  long pixels_valid = 0;  // before the filter
+  double seconds = 0;
+};
+FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOptions& options,
+                                           MapKind kind, const MvsMapLoader& load,
+                                           const MvsViewCallback& on_view);
 
 // Throws InputError for bad options, Error when the scene has no usable view at all.
 // Without load_photometric every view's photometric maps stay in memory until the geometric pass

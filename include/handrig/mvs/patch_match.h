@@ -148,6 +148,25 @@ struct EdgeFilterOptions {
 };
 int RemoveOcclusionRims(const EdgeFilterOptions& options, FloatMap* depth, FloatMap* normal);
 
+// Visibility filter (after Merrell et al. 2007, "Real-time visibility-based fusion of depth
+// maps"). A depth d says that the pixel's ray is empty up to d. When another view's depth map
+// holds a point on that ray nearer than d (1 - min_rel_gap), one of the two is wrong; when at least
+// min_violations views hold such points, it is the reference depth: it is zeroed (depth, and
+// normal when not null). A specular highlight is the case this is for: the mirror image of the
+// light lies behind a convex surface (a nail, a finger's back), every view within the highlight's
+// lobe matches it there, and only the views outside the lobe, which see the skin, disagree.
+// `others`: the other views' valid depths as world points (WorldPoints). Returns the number of
+// pixels zeroed.
+struct FreeSpaceOptions {
+  int min_violations = 2;      // views
+  double min_rel_gap = 0.005;  // of the reference depth
+};
+int RemoveFreeSpaceViolations(const PosedView& ref,
+                              const std::vector<const std::vector<Eigen::Vector3f>*>& others,
+                              const FreeSpaceOptions& options, FloatMap* depth, FloatMap* normal);
+// The world points of a depth map's valid pixels (pixel centres), in row-major order.
+std::vector<Eigen::Vector3f> WorldPoints(const PosedView& view, const FloatMap& depth);
+
 // Speckle filter: zeroes the connected segments of valid pixels (4-neighbours whose depths differ
 // by at most max_rel_diff of the smaller) with fewer than min_pixels pixels. Returns the number of
 // pixels zeroed.
