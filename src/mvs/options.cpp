@@ -49,6 +49,8 @@ void MvsOptions::Describe(Fields& f) {
     "free space: zero a depth when this many other views saw a surface in front of it (0 = off)");
   f("filter_free_space_rel_gap", filter_free_space_rel_gap,
     "free space: a surface counts as in front when nearer by this fraction of the depth");
+  f("filter_free_space_min_share", filter_free_space_min_share,
+    "free space: ... and when they are more than this fraction of the views agreeing with it");
   f("roi", roi, "full: whole image; hand: box around the foreground sparse points");
   f("roi_margin", roi_margin, "hand ROI margin, fraction of the box size per side");
   f("max_cached_views", max_cached_views,
@@ -97,6 +99,7 @@ void MvsOptions::Check() const {
           "mvs.filter_free_space_min_views", "in [0, 1000]");
   Require(filter_free_space_rel_gap > 0 && filter_free_space_rel_gap < 1,
           "mvs.filter_free_space_rel_gap", "in (0, 1)");
+  Require(filter_free_space_min_share >= 0, "mvs.filter_free_space_min_share", ">= 0");
   Require(roi_margin >= 0 && roi_margin <= 1, "mvs.roi_margin", "in [0, 1]");
   Require(max_cached_views > num_source_views, "mvs.max_cached_views", "> num_source_views");
 }

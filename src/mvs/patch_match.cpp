@@ -958,7 +958,8 @@ FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOpt
     summary.pixels_valid += static_cast<long>(points[v].size());
   }
   const FreeSpaceOptions filter{options.filter_free_space_min_views,
-                                options.filter_free_space_rel_gap};
+                                options.filter_free_space_rel_gap,
+                                options.filter_free_space_min_share};
   for (size_t v = 0; v < nv; ++v) {
     FloatMap depth, normal;
     if (!views[v] || !load(scene.views[v].name, &depth, &normal)) continue;

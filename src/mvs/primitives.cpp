@@ -391,12 +391,15 @@ int RemoveFreeSpaceViolations(const PosedView& ref,
   const Eigen::Vector3f t = ref.cam_from_world.translation.cast<float>();
   const float keep = static_cast<float>(1 - options.min_rel_gap);
   const size_t num_pixels = static_cast<size_t>(depth->width) * depth->height;
-  std::vector<uint16_t> violations(num_pixels, 0);  // views that contradict the pixel
-  std::vector<uint8_t> violated(num_pixels);        // ... the current one does
+  // Per pixel, the views that contradict it and those that agree with it (a point within the gap
+  // of its depth); the flags of the current view.
+  std::vector<uint16_t> violations(num_pixels, 0), agreements(num_pixels, 0);
+  std::vector<uint8_t> violated(num_pixels), agreed(num_pixels);
   constexpr int kChunk = 1 << 14;
   for (const std::vector<Eigen::Vector3f>* other : others) {
     const std::vector<Eigen::Vector3f>& points = *other;
     std::fill(violated.begin(), violated.end(), 0);
+    std::fill(agreed.begin(), agreed.end(), 0);
     const int num_chunks = static_cast<int>((points.size() + kChunk - 1) / kChunk);
     ParallelFor(0, num_chunks, [&](int chunk) {
       const size_t end = std::min(points.size(), static_cast<size_t>(chunk + 1) * kChunk);
@@ -408,17 +411,25 @@ int RemoveFreeSpaceViolations(const PosedView& ref,
         const int row = static_cast<int>(std::floor(p.y() / p.z()));
         if (!depth->Contains(row, col)) continue;
         const float d = depth->at(row, col);
-        if (d > 0 && x.z() < keep * d)
-          std::atomic_ref<uint8_t>(violated[depth->Index(row, col)])
-              .store(1, std::memory_order_relaxed);
+        if (!(d > 0)) continue;
+        const size_t j = depth->Index(row, col);
+        if (x.z() < keep * d)
+          std::atomic_ref<uint8_t>(violated[j]).store(1, std::memory_order_relaxed);
+        else if (x.z() * keep <= d)
+          std::atomic_ref<uint8_t>(agreed[j]).store(1, std::memory_order_relaxed);
       }
     });
-    for (size_t i = 0; i < num_pixels; ++i) violations[i] += violated[i];
+    for (size_t i = 0; i < num_pixels; ++i) {
+      violations[i] += violated[i];
+      agreements[i] += agreed[i];
+    }
   }
   int zeroed = 0;
   for (int row = 0; row < depth->height; ++row) {
     for (int col = 0; col < depth->width; ++col) {
-      if (violations[depth->Index(row, col)] < options.min_violations || !(depth->at(row, col) > 0))
+      const size_t i = depth->Index(row, col);
+      if (violations[i] < options.min_violations ||
+          violations[i] <= options.min_share * agreements[i] || !(depth->at(row, col) > 0))
         continue;
       depth->at(row, col) = 0;
       if (normal)

@@ -27,7 +27,7 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   options.filter_free_space_rel_gap = 0;
   EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 32u);
+  EXPECT_EQ(FieldsOf(o2).size(), 33u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");
@@ -334,6 +334,27 @@ TEST(FreeSpaceFilter, OneDissentingViewIsNotEnough) {
   FreeSpaceOptions one;
   one.min_violations = 1;
   EXPECT_GT(RemoveFreeSpaceViolations(s.posed[1], Pointers(others), one, &depth, nullptr), 300);
+}
+
+TEST(FreeSpaceFilter, ADepthThatMoreViewsAgreeWithIsKept) {
+  // The same cameras see the plane (2 views) or a plane 2 % farther (the others, and the
+  // reference): two contradicting views against 3 agreeing remove the reference's depths,
+  // against 5 they do not (2 <= 0.5 x 5).
+  test::Surface near_plane, far_plane;
+  far_plane.centre = Eigen::Vector3d(0, 0, 1.02);
+  const auto near_scene = test::MakeScene(near_plane, 8, 5, 160, 120, 150, 1.0, 50);
+  const auto far_scene = test::MakeScene(far_plane, 8, 5, 160, 120, 150, 1.0, 50);
+  const auto contradicting = GtPoints(near_scene, {0, 1});
+  const auto agreeing = GtPoints(far_scene, {3, 4, 5, 6, 7});
+  const auto zeroed_with = [&](int num_agreeing) {
+    std::vector<const std::vector<Eigen::Vector3f>*> others = Pointers(contradicting);
+    for (int a = 0; a < num_agreeing; ++a) others.push_back(&agreeing[a]);
+    FloatMap depth = far_scene.gt_depth[2];
+    return RemoveFreeSpaceViolations(far_scene.posed[2], others, {}, &depth, nullptr);
+  };
+  // Another view's points do not land in every pixel, so a pixel's counts vary around these.
+  EXPECT_GT(zeroed_with(3), 0.8 * 160 * 120);
+  EXPECT_LT(zeroed_with(5), 0.25 * 160 * 120);
 }
 
 TEST(FreeSpaceFilter, RunsOverEveryViewWithMapsAndEmitsThemFiltered) {

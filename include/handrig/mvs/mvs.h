@@ -118,16 +118,20 @@ struct MvsOptions {
   int filter_min_segment_px = 0;
   double filter_segment_max_rel_diff = 0.005;
   // Free space (patch_match.h, RemoveFreeSpaceViolations; FilterFreeSpaceViolations runs it on
-  // the final maps): a depth is zeroed when at least this many other views saw a surface point on
-  // its ray, nearer by more than filter_free_space_rel_gap of it. 0 disables. It removes the
-  // highlights' mirror images (nails, the backs of the fingers). Measured on the synthetic spread
-  // hand, 25 / 50 views: hand pixels within 1 mm 0.862 -> 0.911 / 0.805 -> 0.897, off by > 5 mm
-  // 1.9 -> 0.8 % / 2.5 -> 0.9 %, fused points > 2 mm off 4.1 -> 1.5 % / 3.6 -> 0.7 %, for a
-  // completeness of 0.773 -> 0.724 / 0.857 -> 0.731 (of the depths removed, 13 % were within
-  // 1 mm). Keeping a depth that more views agree with than contradict (Merrell et al.'s
-  // stability) removes a third as much: fused > 2 mm 2.8 / 2.2 %.
+  // the final maps): a depth is zeroed when at least filter_free_space_min_views other views saw a
+  // surface point on its ray, nearer by more than filter_free_space_rel_gap of it, and when these
+  // are more than filter_free_space_min_share of the views that agree with it. 0 views disables.
+  // It removes the highlights' mirror images (nails, the backs of the fingers). Measured on the
+  // synthetic spread hand, 25 / 50 views, and the curled one (50): hand pixels within 1 mm
+  // 0.862 -> 0.898 / 0.805 -> 0.861 / 0.882 -> 0.911, off by > 5 mm 1.9 -> 0.9 / 2.5 -> 1.0 /
+  // 2.2 -> 1.2 %, fused points > 2 mm off 4.1 -> 2.1 / 3.6 -> 1.7 / 0.6 -> 0.4 %, for a
+  // completeness of 0.773 -> 0.740 / 0.857 -> 0.797 / 0.733 -> 0.706. Without the share (2
+  // views suffice) fused > 2 mm comes to 1.5 / 0.7 / 0.4 %, but completeness falls more the more
+  // views there are (0.724 / 0.731 / 0.678) and the curled hand's mesh lost a finger tube
+  // (mean 2.28 -> 2.52 mm; with the share 2.15).
   int filter_free_space_min_views = 2;
   double filter_free_space_rel_gap = 0.005;
+  double filter_free_space_min_share = 0.5;
   // hand: each view's DenseView::roi (the 2D hand box, e.g. from the keypoints stage) widened by
   // roi_margin; a view without one gets the box of the hand's sparse points (those inside the
   // boxes of two other views), else the box around the sparse points above the table plane

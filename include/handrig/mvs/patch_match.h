@@ -150,8 +150,9 @@ int RemoveOcclusionRims(const EdgeFilterOptions& options, FloatMap* depth, Float
 
 // Visibility filter (after Merrell et al. 2007, "Real-time visibility-based fusion of depth
 // maps"). A depth d says that the pixel's ray is empty up to d. When another view's depth map
-// holds a point on that ray nearer than d (1 - min_rel_gap), one of the two is wrong; when at least
-// min_violations views hold such points, it is the reference depth: it is zeroed (depth, and
+// holds a point on that ray nearer than d (1 - min_rel_gap), one of the two is wrong. When at
+// least min_violations views hold such points, and they are more than min_share of the views
+// that agree with d (a point within the gap), it is the reference depth: it is zeroed (depth, and
 // normal when not null). A specular highlight is the case this is for: the mirror image of the
 // light lies behind a convex surface (a nail, a finger's back), every view within the highlight's
 // lobe matches it there, and only the views outside the lobe, which see the skin, disagree.
@@ -160,6 +161,7 @@ int RemoveOcclusionRims(const EdgeFilterOptions& options, FloatMap* depth, Float
 struct FreeSpaceOptions {
   int min_violations = 2;      // views
   double min_rel_gap = 0.005;  // of the reference depth
+  double min_share = 0.5;      // of the agreeing views
 };
 int RemoveFreeSpaceViolations(const PosedView& ref,
                               const std::vector<const std::vector<Eigen::Vector3f>*>& others,
