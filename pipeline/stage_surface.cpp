@@ -78,7 +78,7 @@ StageResult RunSegmentStage(StageContext& ctx) {
   WritePlyPointCloud(ctx.Out("segment/hand_points.ply"), r.hand_points);
   WritePointVisibility(ctx.Out("segment/hand_points.ply.vis"), r.hand_visibility);
 
-  const HandMasker masker(r.hand_points, r.planes, options, joints.metres_per_unit);
+  const HandMasker masker(r, options, joints.metres_per_unit);
   const auto keypoints = Keypoints2dByImage(ctx);
   const auto masks_dir = ctx.Out("segment/masks/.keep").parent_path();
   std::vector<MaskStats> stats(views.size());

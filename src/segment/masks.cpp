@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 
 #include "handrig/segment/segment.h"
 #include "kdtree.h"
@@ -14,6 +15,7 @@ struct HandMasker::Impl {
   double spacing = 0;  // median nearest-neighbour distance, model units
   SegmentOptions options;
   std::vector<Plane3> planes;
+  std::optional<Plane3> wrist_cut;
   double mm = 1e-3;
 };
 
@@ -71,10 +73,11 @@ cv::Mat Disc(int radius) {
 
 }  // namespace
 
-HandMasker::HandMasker(const PointCloud& hand_points, const std::vector<Plane3>& planes,
-                       const SegmentOptions& options, double metres_per_unit)
-    : impl_(std::make_unique<Impl>(hand_points)) {
-  impl_->planes = planes;
+HandMasker::HandMasker(const SegmentResult& segmented, const SegmentOptions& options,
+                       double metres_per_unit)
+    : impl_(std::make_unique<Impl>(segmented.hand_points)) {
+  impl_->planes = segmented.planes;
+  impl_->wrist_cut = segmented.wrist_cut;
   options.Check();
   HR_CHECK(metres_per_unit > 0);
   impl_->options = options;
@@ -153,6 +156,7 @@ HandMask HandMasker::Mask(const SegmentView& view, const cv::Mat& image, const F
         if (d <= 0) continue;
         const Eigen::Vector3d ray = CameraRayFromImage(view.camera, {c + 0.5, r + 0.5});
         const Eigen::Vector3d x = centre + world_from_cam * (d * ray);
+        if (m.wrist_cut && m.wrist_cut->SignedDistance(x) < 0) continue;
         bool on_plane = false;
         for (const Plane3& plane : m.planes)
           on_plane = on_plane || plane.SignedDistance(x) < plane_band;

@@ -289,8 +289,8 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
   // depth, which bleeds across silhouettes, it wins (see MaskRefine).
   SegmentOptions never = o;
   never.grabcut = MaskRefine::kNever;
-  const HandMasker standard(r.hand_points, r.planes, o, 1);
-  const HandMasker without(r.hand_points, r.planes, never, 1);
+  const HandMasker standard(r, o, 1);
+  const HandMasker without(r, never, 1);
   std::vector<double> iou[4];
   for (size_t v = 0; v < views.size(); v += 4) {
     const cv::Mat image = SampleImage(views[v]);
@@ -330,25 +330,72 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
 // depth pixels and points within 10 mm of the table (the lower half of a finger lying on it) are
 // taken away; the table keeps its depth. GrabCut then has to find the skin's border by colour
 // beyond its usual band.
+// The scene's cloud less the hand points lower than `height` above the table: what fusion leaves
+// of the sides that the cameras above see only at grazing angles.
+struct CloudAbove {
+  PointCloud cloud;
+  std::vector<std::vector<uint32_t>> visibility;
+};
+CloudAbove HandPointsAbove(const HandScene& s, double height) {
+  CloudAbove out;
+  for (size_t i = 0; i < s.cloud.size(); ++i)
+    if (!s.is_hand[i] || s.cloud.positions[i].z() > height) {
+      out.cloud.positions.push_back(s.cloud.positions[i]);
+      if (s.cloud.HasNormals()) out.cloud.normals.push_back(s.cloud.normals[i]);
+      if (s.cloud.HasColors()) out.cloud.colors.push_back(s.cloud.colors[i]);
+      out.visibility.push_back(s.visibility[i]);
+    }
+  return out;
+}
+
+double Mean(const std::vector<double>& x) {
+  return std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
+}
+
+// The sides have depth but no fused points within 3 mm: their depth pixels count as hand when
+// they lie within mask_point_distance_mm of the points above them.
+TEST(HandMasker, DepthOfTheSidesCountsWithoutFusedPointsOnThem) {
+  const HandScene& s = Scene();
+  const auto views = Views(s);
+  const CloudAbove seen = HandPointsAbove(s, 0.010);
+  const SegmentResult r =
+      SegmentHandPoints({seen.cloud, seen.visibility, views, Joints(s), 1}, SegmentOptions());
+  SegmentOptions tight, tolerant;  // the depth step alone: no GrabCut
+  tight.grabcut = tolerant.grabcut = MaskRefine::kNever;
+  tight.mask_point_distance_mm = 3;
+  tolerant.mask_point_distance_mm = 6;
+  const HandMasker tight_masker(r, tight, 1);
+  const HandMasker tolerant_masker(r, tolerant, 1);
+  const RayCaster caster = SceneCaster(s);
+  std::vector<double> iou_tight, iou_tolerant;
+  for (size_t v = 0; v < views.size(); v += 4) {
+    const FloatMap depth = RenderDepth(caster, s.cameras[v]);
+    const cv::Mat gt = GtMaskDistalToCut(views[v], depth, *r.wrist_cut);
+    const std::vector<Eigen::Vector2d> kps = ProjectedJoints(s, views[v]);
+    iou_tight.push_back(IoU(tight_masker.Mask(views[v], cv::Mat(), depth, kps).mask, gt));
+    iou_tolerant.push_back(IoU(tolerant_masker.Mask(views[v], cv::Mat(), depth, kps).mask, gt));
+    std::printf("%s: IoU within 3 mm %.4f, within 6 mm %.4f\n", views[v].name.c_str(),
+                iou_tight.back(), iou_tolerant.back());
+  }
+  std::printf("IoU mean: within 3 mm %.4f, within 6 mm %.4f\n", Mean(iou_tight),
+              Mean(iou_tolerant));
+  EXPECT_GT(Mean(iou_tolerant), Mean(iou_tight) + 0.005);
+  for (size_t k = 0; k < iou_tight.size(); ++k) EXPECT_GT(iou_tolerant[k], iou_tight[k] - 0.002);
+}
+
 TEST(HandMasker, ColourFindsTheLowerSidesThatHaveNoDepth) {
   const HandScene& s = Scene();
   const auto views = Views(s);
   constexpr double kUnseenHeight = 0.010;
-  PointCloud seen;
-  std::vector<std::vector<uint32_t>> seen_visibility;
-  for (size_t i = 0; i < s.cloud.size(); ++i)
-    if (!s.is_hand[i] || s.cloud.positions[i].z() > kUnseenHeight) {
-      seen.positions.push_back(s.cloud.positions[i]);
-      if (s.cloud.HasNormals()) seen.normals.push_back(s.cloud.normals[i]);
-      if (s.cloud.HasColors()) seen.colors.push_back(s.cloud.colors[i]);
-      seen_visibility.push_back(s.visibility[i]);
-    }
-  SegmentOptions unseen_band;  // the default is the band alone (segment.h says why)
+  const CloudAbove seen = HandPointsAbove(s, kUnseenHeight);
+  SegmentOptions band_only;
+  band_only.grabcut_unseen_band_px = 0;
+  SegmentOptions unseen_band;
   unseen_band.grabcut_unseen_band_px = 10;
   const SegmentResult r =
-      SegmentHandPoints({seen, seen_visibility, views, Joints(s), 1}, SegmentOptions());
-  const HandMasker narrow(r.hand_points, r.planes, SegmentOptions(), 1);
-  const HandMasker wide(r.hand_points, r.planes, unseen_band, 1);
+      SegmentHandPoints({seen.cloud, seen.visibility, views, Joints(s), 1}, SegmentOptions());
+  const HandMasker narrow(r, band_only, 1);
+  const HandMasker wide(r, unseen_band, 1);
   const RayCaster caster = SceneCaster(s);
   std::vector<double> iou_narrow, iou_wide;
   for (size_t v = 0; v < views.size(); v += 4) {
@@ -366,17 +413,14 @@ TEST(HandMasker, ColourFindsTheLowerSidesThatHaveNoDepth) {
     std::printf("%s: IoU band only %.4f, with the unseen band %.4f\n", views[v].name.c_str(),
                 iou_narrow.back(), iou_wide.back());
   }
-  const auto mean = [](const std::vector<double>& x) {
-    return std::accumulate(x.begin(), x.end(), 0.0) / static_cast<double>(x.size());
-  };
   const double worst_narrow = *std::min_element(iou_narrow.begin(), iou_narrow.end());
   const double worst_wide = *std::min_element(iou_wide.begin(), iou_wide.end());
   std::printf("IoU mean / worst: band only %.4f / %.4f, with the unseen band %.4f / %.4f\n",
-              mean(iou_narrow), worst_narrow, mean(iou_wide), worst_wide);
+              Mean(iou_narrow), worst_narrow, Mean(iou_wide), worst_wide);
   // Measured: band only 0.9547 / 0.9369, with the unseen band 0.9641 / 0.9594. The side views
   // gain (view_000 0.942 -> 0.971), the views from above lose nothing: where the depth shows the
   // table, the border stays.
-  EXPECT_GT(mean(iou_wide), mean(iou_narrow) + 0.005);
+  EXPECT_GT(Mean(iou_wide), Mean(iou_narrow) + 0.005);
   EXPECT_GT(worst_wide, worst_narrow + 0.01);
   for (size_t k = 0; k < iou_narrow.size(); ++k) EXPECT_GT(iou_wide[k], iou_narrow[k] - 0.002);
 }
@@ -388,7 +432,7 @@ TEST(HandMasker, AViewsMaskDoesNotDependOnTheViewsBefore) {
   const auto views = Views(s);
   const SegmentResult r =
       SegmentHandPoints({s.cloud, s.visibility, views, Joints(s), 1}, SegmentOptions());
-  const HandMasker masker(r.hand_points, r.planes, SegmentOptions(), 1);
+  const HandMasker masker(r, SegmentOptions(), 1);
   auto mask = [&](size_t v) {
     const auto path =
         std::filesystem::path(HANDRIG_SOURCE_DIR) / "samples/hand24/images" / views[v].name;

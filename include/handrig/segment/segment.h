@@ -12,7 +12,7 @@
 //   std::optional<HandJoints3d> joints = ...;                        // keypoints/joints3d.json
 //   SegmentResult r = SegmentHandPoints({cloud, vis, views, joints, metres_per_unit}, options);
 //   WritePlyPointCloud(tmp / "hand_points.ply", r.hand_points);      // + r.hand_visibility
-//   HandMasker masker(r.hand_points, r.planes, options, metres_per_unit);
+//   HandMasker masker(r, options, metres_per_unit);
 //   for each view v (ParallelFor is fine, Mask() is thread-safe):
 //     HandMask m = masker.Mask(views[v], image_bgr, depth_map, keypoints2d_px);
 //     cv::imwrite(tmp / "masks" / (stem + ".png"), m.mask);  r.summary.masks.push_back(m.stats);
@@ -98,19 +98,26 @@ struct SegmentOptions {
   double min_joint_confidence = 0.3;  // joints below this confidence are ignored
   int min_hand_points = 1000;         // fewer hand points is a failure
   // Masks (HandMasker).
-  double mask_point_distance_mm = 3;  // a depth pixel is hand when it is this close to a hand point
+  // A depth pixel is hand when it is this close to a hand point. The sides of the palm and the
+  // fingers, seen at grazing angles, have depth but few fused points (fusion wants 3 views to
+  // agree): their depth pixels lie 3-6 mm from the nearest one.
+  double mask_point_distance_mm = 6;
   int mask_close_px = 2;              // morphological closing radius, px (larger bridges fingers)
   MaskRefine grabcut = MaskRefine::kAlways;  // when GrabCut refines the border
   int grabcut_iterations = 3;                // GrabCut iterations
   int grabcut_band_px = 3;  // GrabCut decides only within this band around the border
-  // ... and also, out to this distance, where the depth map has no value: a finger's lower side,
-  // seen at a grazing angle, often has no depth, and there only the colour can tell skin from
-  // table; where the depth shows the table, the border stays. Off by default: on the synthetic
-  // captures 10 px lifts the mask IoU median (spread25 0.941 -> 0.956, curl50 0.951 -> 0.965,
-  // spread50/100 unchanged) but the wider masks carve the mesh less (mean +0.02 to +0.22 mm on
-  // three of four captures, spread100 middle-ring separation 0.907 -> 0.86: GrabCut also grows
-  // into the shadowed gaps between fingers, which have no depth either).
-  int grabcut_unseen_band_px = 0;
+  // ... and also, out to this distance, where the depth map has no value: the lower side of a
+  // finger or the palm, seen at a grazing angle, often has no depth, and there only the colour
+  // can tell skin from table; where the depth shows the table, the border stays.
+  // Measured with mask_point_distance_mm 3 -> 6, this 0 -> 12 and the wrist cut in step 2 (bench
+  // captures at 45b4367, the segment and mesh stages again on the same MVS output): mask IoU
+  // median spread25 0.922 -> 0.953, curl50 0.947 -> 0.967, flat25L 0.961 -> 0.977 (recall +2.2
+  // to +4.2 points, precision -0.4 to -1.1). The wider masks carve the mesh less: its
+  // completeness mean improves (1.074 -> 0.986, 2.373 -> 1.907, 1.051 -> 1.024 mm) and its
+  // accuracy mean worsens on two (1.317 -> 1.274, 2.152 -> 2.477, 1.158 -> 1.196 mm; F@1 0.635
+  // -> 0.674, 0.565 -> 0.550, 0.623 -> 0.627): the tight masks had carved the Poisson fill of
+  // the shadowed gaps under curled fingers together with the hand's lower sides.
+  int grabcut_unseen_band_px = 12;
 
   void Describe(Fields& f);
   void Check() const;  // throws InputError naming the bad option
@@ -183,16 +190,18 @@ struct HandMask {
 //  1. hand points projected into the view: where the depth map has no value (or there is no
 //     depth map) each is splatted as a disc of its footprint;
 //  2. depth (optional): every depth pixel whose back-projected point is within
-//     mask_point_distance_mm of a hand point and not on or behind a removed plane;
+//     mask_point_distance_mm of a hand point, not on or behind a removed plane and not proximal
+//     to the wrist cut;
 //  3. the connected components that contain a 2D keypoint (else the largest), holes closed;
 //  4. GrabCut (with the image; see MaskRefine) decides the pixels within grabcut_band_px of the
 //     border, and those without depth within grabcut_unseen_band_px of it.
 class HandMasker {
  public:
-  // planes: SegmentResult::planes; depth pixels on or behind them are never hand (the table
-  // right under a finger is within mask_point_distance_mm of it).
-  HandMasker(const PointCloud& hand_points, const std::vector<Plane3>& planes,
-             const SegmentOptions& options, double metres_per_unit);
+  // From SegmentHandPoints' result (referenced only during construction): its hand points, its
+  // planes (depth pixels on or behind them are never hand: the table right under a finger is
+  // within mask_point_distance_mm of it) and its wrist cut (depth pixels proximal to it are
+  // never hand: the forearm next to the cut is within that distance of the hand's last points).
+  HandMasker(const SegmentResult& segmented, const SegmentOptions& options, double metres_per_unit);
   ~HandMasker();
   HandMasker(const HandMasker&) = delete;
   HandMasker& operator=(const HandMasker&) = delete;
