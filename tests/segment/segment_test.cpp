@@ -330,22 +330,19 @@ TEST(HandMasker, MasksMatchTheGroundTruthMasks) {
 // depth pixels and points within 10 mm of the table (the lower half of a finger lying on it) are
 // taken away; the table keeps its depth. GrabCut then has to find the skin's border by colour
 // beyond its usual band.
-// The scene's cloud less the hand points lower than `height` above the table: what fusion leaves
-// of the sides that the cameras above see only at grazing angles.
-struct CloudAbove {
+// SegmentHandPoints on the scene's cloud less the hand points lower than `height` above the
+// table: what fusion leaves of the sides that the cameras above see only at grazing angles.
+SegmentResult SegmentWithoutLowHandPoints(const HandScene& s, double height) {
   PointCloud cloud;
   std::vector<std::vector<uint32_t>> visibility;
-};
-CloudAbove HandPointsAbove(const HandScene& s, double height) {
-  CloudAbove out;
   for (size_t i = 0; i < s.cloud.size(); ++i)
     if (!s.is_hand[i] || s.cloud.positions[i].z() > height) {
-      out.cloud.positions.push_back(s.cloud.positions[i]);
-      if (s.cloud.HasNormals()) out.cloud.normals.push_back(s.cloud.normals[i]);
-      if (s.cloud.HasColors()) out.cloud.colors.push_back(s.cloud.colors[i]);
-      out.visibility.push_back(s.visibility[i]);
+      cloud.positions.push_back(s.cloud.positions[i]);
+      if (s.cloud.HasNormals()) cloud.normals.push_back(s.cloud.normals[i]);
+      if (s.cloud.HasColors()) cloud.colors.push_back(s.cloud.colors[i]);
+      visibility.push_back(s.visibility[i]);
     }
-  return out;
+  return SegmentHandPoints({cloud, visibility, Views(s), Joints(s), 1}, SegmentOptions());
 }
 
 double Mean(const std::vector<double>& x) {
@@ -357,9 +354,7 @@ double Mean(const std::vector<double>& x) {
 TEST(HandMasker, DepthOfTheSidesCountsWithoutFusedPointsOnThem) {
   const HandScene& s = Scene();
   const auto views = Views(s);
-  const CloudAbove seen = HandPointsAbove(s, 0.010);
-  const SegmentResult r =
-      SegmentHandPoints({seen.cloud, seen.visibility, views, Joints(s), 1}, SegmentOptions());
+  const SegmentResult r = SegmentWithoutLowHandPoints(s, 0.010);
   SegmentOptions tight, tolerant;  // the depth step alone: no GrabCut
   tight.grabcut = tolerant.grabcut = MaskRefine::kNever;
   tight.mask_point_distance_mm = 3;
@@ -387,13 +382,11 @@ TEST(HandMasker, ColourFindsTheLowerSidesThatHaveNoDepth) {
   const HandScene& s = Scene();
   const auto views = Views(s);
   constexpr double kUnseenHeight = 0.010;
-  const CloudAbove seen = HandPointsAbove(s, kUnseenHeight);
   SegmentOptions band_only;
   band_only.grabcut_unseen_band_px = 0;
   SegmentOptions unseen_band;
   unseen_band.grabcut_unseen_band_px = 10;
-  const SegmentResult r =
-      SegmentHandPoints({seen.cloud, seen.visibility, views, Joints(s), 1}, SegmentOptions());
+  const SegmentResult r = SegmentWithoutLowHandPoints(s, kUnseenHeight);
   const HandMasker narrow(r, band_only, 1);
   const HandMasker wide(r, unseen_band, 1);
   const RayCaster caster = SceneCaster(s);
