@@ -40,7 +40,7 @@ int SetHandBoxes(const std::vector<ImageHands>& detections, DenseScene* scene) {
 
 StageResult RunMvsStage(StageContext& ctx) {
   const MvsOptions& options = ctx.config->mvs;
-  DenseScene scene = LoadDenseScene(ctx.In("dense"), ImageLoading::kOnDemand);
+  DenseScene scene = LoadDenseScene(ctx.In("dense"), ImageLoading::kOnDemand, options);
   int hand_boxes = 0;
   if (options.roi == MvsRoi::kHand)
     hand_boxes = SetHandBoxes(ImageHandsFromJson(ReadJson(ctx.In("keypoints/2d.json"))), &scene);

@@ -11,10 +11,38 @@
 namespace handrig {
 namespace fs = std::filesystem;
 
-cv::Mat ToGreyFloat(const cv::Mat& bgr) {
+cv::Mat SuppressHighlights(const cv::Mat& bgr, double margin_levels, int radius_px,
+                           double min_chroma) {
+  HR_CHECK(bgr.type() == CV_8UC3, "SuppressHighlights needs BGR CV_8UC3");
+  cv::Mat image;
+  bgr.convertTo(image, CV_32FC3);
+  std::vector<cv::Mat> channels;
+  cv::split(image, channels);
+  const cv::Mat lowest = cv::min(cv::min(channels[0], channels[1]), channels[2]);
+  const cv::Mat highest = cv::max(cv::max(channels[0], channels[1]), channels[2]);
+  cv::Mat baseline;
+  cv::morphologyEx(
+      lowest, baseline, cv::MORPH_OPEN,
+      cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * radius_px + 1, 2 * radius_px + 1}));
+  cv::Mat specular = cv::max(lowest - baseline - margin_levels, 0.0);
+  specular.setTo(0, (highest - lowest) < min_chroma * cv::max(highest, 1.0));
+  for (cv::Mat& c : channels) c -= specular;
+  cv::merge(channels, image);
+  return image;
+}
+
+cv::Mat ToGreyFloat(const cv::Mat& bgr, const MvsOptions& options) {
   cv::Mat grey, out;
-  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-  grey.convertTo(out, CV_32FC1, 1.0 / 255);
+  if (options.highlight_margin_levels > 0) {
+    const cv::Mat diffuse =
+        SuppressHighlights(bgr, options.highlight_margin_levels, options.highlight_radius_px,
+                           options.highlight_min_chroma);
+    cv::cvtColor(diffuse, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(out, CV_32FC1, 1.0 / 255);
+  } else {
+    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+    grey.convertTo(out, CV_32FC1, 1.0 / 255);
+  }
   return out;
 }
 
@@ -22,9 +50,9 @@ namespace {
 
 // The grey image of `image` at `path`, or an empty Mat (with a warning) when it cannot be read or
 // its size is not its camera's.
-cv::Mat ReadGrey(const fs::path& path, const Camera& camera) {
+cv::Mat ReadGrey(const fs::path& path, const Camera& camera, const MvsOptions& options) {
   try {
-    cv::Mat grey = ToGreyFloat(ReadImage(path));
+    cv::Mat grey = ToGreyFloat(ReadImage(path), options);
     if (grey.cols == camera.width && grey.rows == camera.height) return grey;
     spdlog::warn("mvs: {} is {}x{}, its camera {}x{}; skipped", path.string(), grey.cols, grey.rows,
                  camera.width, camera.height);
@@ -36,7 +64,8 @@ cv::Mat ReadGrey(const fs::path& path, const Camera& camera) {
 
 }  // namespace
 
-DenseScene LoadDenseScene(const fs::path& dense_dir, ImageLoading loading) {
+DenseScene LoadDenseScene(const fs::path& dense_dir, ImageLoading loading,
+                          const MvsOptions& options) {
   DenseScene scene;
   scene.sparse = ReadSparseModel(dense_dir / "sparse");
   for (const auto& [id, camera] : scene.sparse.cameras)
@@ -51,11 +80,11 @@ DenseScene LoadDenseScene(const fs::path& dense_dir, ImageLoading loading) {
     const fs::path path = dense_dir / "images" / image.name;
     const Camera camera = scene.sparse.cameras.at(image.camera_id);
     if (loading == ImageLoading::kEager) {
-      view.grey = ReadGrey(path, camera);
+      view.grey = ReadGrey(path, camera, options);
     } else if (!fs::exists(path)) {
       spdlog::warn("mvs: {} is missing; skipped", path.string());
     } else {
-      view.load_grey = [path, camera] { return ReadGrey(path, camera); };
+      view.load_grey = [path, camera, options] { return ReadGrey(path, camera, options); };
     }
     scene.views.push_back(std::move(view));
   }

@@ -21,6 +21,11 @@ void MvsOptions::Describe(Fields& f) {
   f("source_optimal_angle_deg", source_optimal_angle_deg,
     "source selection: rays of two views count fully from this angle on, (angle / this)^2 below");
   f("ncc_sigma_colour", ncc_sigma_colour, "bilateral NCC weight: grey difference scale");
+  f("highlight_margin_levels", highlight_margin_levels,
+    "highlights: min(B, G, R) above its opening by more than this (8-bit) is removed (0 = off)");
+  f("highlight_radius_px", highlight_radius_px, "highlights: opening disc radius, px");
+  f("highlight_min_chroma", highlight_min_chroma,
+    "highlights: only pixels with (max - min) / max of at least this (grey is left alone)");
   f("depth_range_margin", depth_range_margin, "sparse depth percentiles 1..99 widened by this");
   f("geom_consistency", geom_consistency, "run the geometric-consistency pass");
   f("geom_consistency_weight", geom_consistency_weight, "cost per px of reprojection error");
@@ -78,6 +83,11 @@ void MvsOptions::Check() const {
   Require(source_optimal_angle_deg >= 0 && source_optimal_angle_deg < 90,
           "mvs.source_optimal_angle_deg", "in [0, 90)");
   Require(ncc_sigma_colour > 0, "mvs.ncc_sigma_colour", "> 0");
+  Require(highlight_margin_levels >= 0, "mvs.highlight_margin_levels", ">= 0");
+  Require(highlight_radius_px >= 1 && highlight_radius_px <= 100, "mvs.highlight_radius_px",
+          "in [1, 100]");
+  Require(highlight_min_chroma >= 0 && highlight_min_chroma < 1, "mvs.highlight_min_chroma",
+          "in [0, 1)");
   Require(depth_range_margin >= 0 && depth_range_margin < 1, "mvs.depth_range_margin", "in [0, 1)");
   Require(geom_consistency_weight >= 0, "mvs.geom_consistency_weight", ">= 0");
   Require(geom_consistency_max_error_px > 0, "mvs.geom_consistency_max_error_px", "> 0");

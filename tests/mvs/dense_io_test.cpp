@@ -109,5 +109,57 @@ TEST(DenseIo, ColmapStereoFusionAcceptsTheMaps) {
   fs::remove_all(dir);
 }
 
+// A skin-coloured patch with faint creases (fainter than the margin) and a white highlight,
+// beside newspaper-like grey texture: the highlight goes, the creases beside it and the grey
+// texture stay.
+TEST(SuppressHighlights, RemovesAWhiteHighlightOnSkinAndKeepsTheTexture) {
+  const int size = 160;
+  cv::Mat image(size, 2 * size, CV_8UC3);
+  cv::Mat highlight = cv::Mat::zeros(size, size, CV_32F);
+  for (int r = 0; r < size; ++r)
+    for (int c = 0; c < size; ++c) {
+      const double crease = (r % 8 < 2) ? 8 : 0;  // a faint line every 8 rows
+      const double dr = r - 80, dc = c - 80;
+      highlight.at<float>(r, c) = static_cast<float>(60 * std::exp(-(dr * dr + dc * dc) / 50));
+      const double s = highlight.at<float>(r, c);
+      image.at<cv::Vec3b>(r, c) = cv::Vec3b(cv::saturate_cast<uint8_t>(60 - crease + s),
+                                            cv::saturate_cast<uint8_t>(90 - crease + s),
+                                            cv::saturate_cast<uint8_t>(150 - crease + s));
+      const uint8_t paper = ((r / 3 + c / 5) % 4 == 0) ? 40 : 220;  // grey print on paper
+      image.at<cv::Vec3b>(r, size + c) = cv::Vec3b(paper, paper, paper);
+    }
+  const cv::Mat out = SuppressHighlights(image, 10, 12, 0.15);
+  ASSERT_EQ(out.type(), CV_32FC3);
+  double worst_residual = 0, worst_skin_change = 0, worst_paper_change = 0;
+  for (int r = 0; r < size; ++r)
+    for (int c = 0; c < size; ++c) {
+      const cv::Vec3f skin = out.at<cv::Vec3f>(r, c);
+      const cv::Vec3b in = image.at<cv::Vec3b>(r, c);
+      const double s = highlight.at<float>(r, c);
+      // What remains of the highlight: at most the margin over the skin's level (a crease
+      // inside the highlight goes with it).
+      if (s > 20) worst_residual = std::max<double>(worst_residual, skin[2] - 150);
+      if (s < 0.5)  // away from it the skin, creases included, is untouched
+        worst_skin_change = std::max<double>(worst_skin_change, std::abs(skin[2] - in[2]));
+      const cv::Vec3f paper = out.at<cv::Vec3f>(r, size + c);
+      worst_paper_change = std::max<double>(
+          worst_paper_change, std::abs(paper[0] - image.at<cv::Vec3b>(r, size + c)[0]));
+    }
+  EXPECT_LE(worst_residual, 10.5);  // 60 levels at the peak
+  EXPECT_LT(worst_skin_change, 0.5);
+  EXPECT_EQ(worst_paper_change, 0);
+}
+
+TEST(SuppressHighlights, ToGreyFloatAppliesItUnlessOff) {
+  cv::Mat image(64, 64, CV_8UC3, cv::Scalar(60, 90, 150));
+  cv::circle(image, {32, 32}, 4, cv::Scalar(200, 230, 255), -1);
+  MvsOptions on, off;
+  on.highlight_margin_levels = 10;
+  off.highlight_margin_levels = 0;
+  const cv::Mat with = ToGreyFloat(image, on), without = ToGreyFloat(image, off);
+  EXPECT_GT(without.at<float>(32, 32) - with.at<float>(32, 32), 0.3);
+  EXPECT_NEAR(with.at<float>(2, 2), without.at<float>(2, 2), 0.5 / 255);  // 8-bit grey rounds
+}
+
 }  // namespace
 }  // namespace handrig

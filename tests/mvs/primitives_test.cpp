@@ -26,8 +26,11 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   options = MvsOptions();
   options.filter_free_space_rel_gap = 0;
   EXPECT_THROW(options.Check(), InputError);
+  options = MvsOptions();
+  options.highlight_radius_px = 0;
+  EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 33u);
+  EXPECT_EQ(FieldsOf(o2).size(), 36u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");

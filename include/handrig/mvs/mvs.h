@@ -5,8 +5,9 @@
 // How the stage wrapper calls it (pipeline/stage_mvs.cpp):
 //
 //   MvsOptions options = ...;  options.Check();
-//   DenseScene scene = LoadDenseScene(WS / "dense");   // mvs/dense_io.h: dense/sparse/ (COLMAP
-//                                                      // model, PINHOLE cameras) + dense/images/*
+//   DenseScene scene = LoadDenseScene(WS / "dense", ImageLoading::kOnDemand, options);
+//                         // mvs/dense_io.h: dense/sparse/ (COLMAP model, PINHOLE cameras) and
+//                         // dense/images/* as grey, less their highlights
 //   const fs::path stereo = tmp / "stereo";            // moved to WS/dense/stereo on success
 //   MvsSummary summary = RunMvs(scene, options, [&](const MvsViewResult& r) {
 //     WriteViewMaps(stereo, r);  // depth_maps/<image>.<photometric|geometric>.bin and the same
@@ -94,6 +95,20 @@ struct MvsOptions {
   // (81 -> 85 % at 3.5 levels of noise); 0.015 gains a point more but costs completeness under
   // noise (0.83 -> 0.79).
   double ncc_sigma_colour = 0.03;
+  // Highlights (dense_io.h, SuppressHighlights): the images are matched less their estimated
+  // specular layer, which on skin's convex parts (nails, knuckles, the backs of the fingers) is
+  // the light's mirror image a few mm inside the skin, seen consistently by every view within its
+  // lobe. Where the min(B, G, R) of a chromatic pixel exceeds its grey opening (disc of
+  // highlight_radius_px, in the dense images' pixels) by more than highlight_margin_levels
+  // (8-bit), the excess is taken from all three channels. 0 levels: off. Measured (the images
+  // suppressed, then the mvs and fusion stages again on the same workspace): spread25 hand pixels
+  // within 1 mm 0.898 -> 0.897, completeness 0.740 -> 0.742, fused points > 2 mm off 2.06 ->
+  // 0.88 %; a dark-skinned hand (synth seed 5, where the highlights outshine the skin's texture)
+  // 0.771 -> 0.788, 0.622 -> 0.611, 12.3 -> 5.7 %. A margin of 4 levels flattened the skin's own
+  // texture (within 1 mm 0.845 and 0.747).
+  double highlight_margin_levels = 10;
+  int highlight_radius_px = 12;
+  double highlight_min_chroma = 0.15;  // (max - min) / max of a pixel: below, grey (paper) is left
   double depth_range_margin = 0.2;  // depth range = sparse depth percentiles 1..99 widened by this
   bool geom_consistency = true;     // second pass with forward-backward reprojection error
   double geom_consistency_weight = 0.3;      // cost per pixel of reprojection error (COLMAP's 0.3)
