@@ -32,17 +32,14 @@ cv::Mat SuppressHighlights(const cv::Mat& bgr, double margin_levels, int radius_
 }
 
 cv::Mat ToGreyFloat(const cv::Mat& bgr, const MvsOptions& options) {
+  const cv::Mat matched =
+      options.highlight_margin_levels > 0
+          ? SuppressHighlights(bgr, options.highlight_margin_levels, options.highlight_radius_px,
+                               options.highlight_min_chroma)
+          : bgr;
   cv::Mat grey, out;
-  if (options.highlight_margin_levels > 0) {
-    const cv::Mat diffuse =
-        SuppressHighlights(bgr, options.highlight_margin_levels, options.highlight_radius_px,
-                           options.highlight_min_chroma);
-    cv::cvtColor(diffuse, grey, cv::COLOR_BGR2GRAY);
-    grey.convertTo(out, CV_32FC1, 1.0 / 255);
-  } else {
-    cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
-    grey.convertTo(out, CV_32FC1, 1.0 / 255);
-  }
+  cv::cvtColor(matched, grey, cv::COLOR_BGR2GRAY);  // 8-bit levels either way
+  grey.convertTo(out, CV_32FC1, 1.0 / 255);
   return out;
 }
 
