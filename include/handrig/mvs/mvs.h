@@ -104,8 +104,10 @@ struct MvsOptions {
   // suppressed, then the mvs and fusion stages again on the same workspace): spread25 hand pixels
   // within 1 mm 0.898 -> 0.897, completeness 0.740 -> 0.742, fused points > 2 mm off 2.06 ->
   // 0.88 %; a dark-skinned hand (synth seed 5, where the highlights outshine the skin's texture)
-  // 0.771 -> 0.788, 0.622 -> 0.611, 12.3 -> 5.7 %. A margin of 4 levels flattened the skin's own
-  // texture (within 1 mm 0.845 and 0.747).
+  // 0.771 -> 0.788, 0.622 -> 0.611, 12.3 -> 5.7 %. With the code itself: spread25 0.897, 0.741,
+  // 0.74 %; flat25L 0.921 -> 0.916, 0.802 -> 0.789, 1.67 -> 0.92 %; curl50 0.911 -> 0.907, 0.706
+  // -> 0.709, 0.39 -> 0.43 %. A margin of 4 levels flattened the skin's own texture (within 1 mm
+  // 0.845 and 0.747).
   double highlight_margin_levels = 10;
   int highlight_radius_px = 12;
   double highlight_min_chroma = 0.15;  // (max - min) / max of a pixel: below, grey (paper) is left
