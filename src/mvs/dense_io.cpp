@@ -11,36 +11,34 @@
 namespace handrig {
 namespace fs = std::filesystem;
 
-cv::Mat SuppressHighlights(const cv::Mat& bgr, double margin_levels, int radius_px,
-                           double min_chroma) {
-  HR_CHECK(bgr.type() == CV_8UC3, "SuppressHighlights needs BGR CV_8UC3");
-  cv::Mat image;
-  bgr.convertTo(image, CV_32FC3);
+cv::Mat SpecularLayer(const cv::Mat& bgr, double margin_levels, int radius_px, double min_chroma) {
+  HR_CHECK(bgr.type() == CV_8UC3, "SpecularLayer needs BGR CV_8UC3");
   std::vector<cv::Mat> channels;
-  cv::split(image, channels);
-  const cv::Mat lowest = cv::min(cv::min(channels[0], channels[1]), channels[2]);
-  const cv::Mat highest = cv::max(cv::max(channels[0], channels[1]), channels[2]);
-  cv::Mat baseline;
+  cv::split(bgr, channels);
+  cv::Mat lowest = cv::min(cv::min(channels[0], channels[1]), channels[2]);
+  cv::Mat highest = cv::max(cv::max(channels[0], channels[1]), channels[2]);
+  cv::Mat baseline;  // an opening is exact on 8-bit levels
   cv::morphologyEx(
       lowest, baseline, cv::MORPH_OPEN,
       cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * radius_px + 1, 2 * radius_px + 1}));
+  lowest.convertTo(lowest, CV_32F);
+  highest.convertTo(highest, CV_32F);
+  baseline.convertTo(baseline, CV_32F);
   cv::Mat specular = cv::max(lowest - baseline - margin_levels, 0.0);
   specular.setTo(0, (highest - lowest) < min_chroma * cv::max(highest, 1.0));
-  for (cv::Mat& c : channels) c -= specular;
-  cv::merge(channels, image);
-  return image;
+  return specular;
 }
 
 cv::Mat ToGreyFloat(const cv::Mat& bgr, const MvsOptions& options) {
-  const cv::Mat matched =
-      options.highlight_margin_levels > 0
-          ? SuppressHighlights(bgr, options.highlight_margin_levels, options.highlight_radius_px,
-                               options.highlight_min_chroma)
-          : bgr;
   cv::Mat grey, out;
-  cv::cvtColor(matched, grey, cv::COLOR_BGR2GRAY);  // 8-bit levels either way
-  grey.convertTo(out, CV_32FC1, 1.0 / 255);
-  return out;
+  cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
+  grey.convertTo(out, CV_32FC1);
+  // The grey is a convex combination of the channels, so a layer taken from all three is taken
+  // from the grey.
+  if (options.highlight_margin_levels > 0)
+    out -= SpecularLayer(bgr, options.highlight_margin_levels, options.highlight_radius_px,
+                         options.highlight_min_chroma);
+  return out / 255;
 }
 
 namespace {

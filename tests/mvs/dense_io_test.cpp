@@ -112,7 +112,7 @@ TEST(DenseIo, ColmapStereoFusionAcceptsTheMaps) {
 // A skin-coloured patch with faint creases (fainter than the margin) and a white highlight,
 // beside newspaper-like grey texture: the highlight goes, the creases beside it and the grey
 // texture stay.
-TEST(SuppressHighlights, RemovesAWhiteHighlightOnSkinAndKeepsTheTexture) {
+TEST(SpecularLayer, IsAWhiteHighlightOnSkinAndNotTheTexture) {
   const int size = 160;
   cv::Mat image(size, 2 * size, CV_8UC3);
   cv::Mat highlight = cv::Mat::zeros(size, size, CV_32F);
@@ -128,29 +128,26 @@ TEST(SuppressHighlights, RemovesAWhiteHighlightOnSkinAndKeepsTheTexture) {
       const uint8_t paper = ((r / 3 + c / 5) % 4 == 0) ? 40 : 220;  // grey print on paper
       image.at<cv::Vec3b>(r, size + c) = cv::Vec3b(paper, paper, paper);
     }
-  const cv::Mat out = SuppressHighlights(image, 10, 12, 0.15);
-  ASSERT_EQ(out.type(), CV_32FC3);
+  const cv::Mat layer = SpecularLayer(image, 10, 12, 0.15);
+  ASSERT_EQ(layer.type(), CV_32FC1);
   double worst_residual = 0, worst_skin_change = 0, worst_paper_change = 0;
   for (int r = 0; r < size; ++r)
     for (int c = 0; c < size; ++c) {
-      const cv::Vec3f skin = out.at<cv::Vec3f>(r, c);
-      const cv::Vec3b in = image.at<cv::Vec3b>(r, c);
+      const double red = image.at<cv::Vec3b>(r, c)[2] - layer.at<float>(r, c);
       const double s = highlight.at<float>(r, c);
       // What remains of the highlight: at most the margin over the skin's level (a crease
       // inside the highlight goes with it).
-      if (s > 20) worst_residual = std::max<double>(worst_residual, skin[2] - 150);
+      if (s > 20) worst_residual = std::max(worst_residual, red - 150);
       if (s < 0.5)  // away from it the skin, creases included, is untouched
-        worst_skin_change = std::max<double>(worst_skin_change, std::abs(skin[2] - in[2]));
-      const cv::Vec3f paper = out.at<cv::Vec3f>(r, size + c);
-      worst_paper_change = std::max<double>(
-          worst_paper_change, std::abs(paper[0] - image.at<cv::Vec3b>(r, size + c)[0]));
+        worst_skin_change = std::max<double>(worst_skin_change, layer.at<float>(r, c));
+      worst_paper_change = std::max<double>(worst_paper_change, layer.at<float>(r, size + c));
     }
   EXPECT_LE(worst_residual, 10.5);  // 60 levels at the peak
   EXPECT_LT(worst_skin_change, 0.5);
   EXPECT_EQ(worst_paper_change, 0);
 }
 
-TEST(SuppressHighlights, ToGreyFloatAppliesItUnlessOff) {
+TEST(SpecularLayer, ToGreyFloatTakesItUnlessOff) {
   cv::Mat image(64, 64, CV_8UC3, cv::Scalar(60, 90, 150));
   cv::circle(image, {32, 32}, 4, cv::Scalar(200, 230, 255), -1);
   MvsOptions on, off;

@@ -19,21 +19,20 @@ DenseScene LoadDenseScene(const std::filesystem::path& dense_dir,
                           ImageLoading loading = ImageLoading::kEager,
                           const MvsOptions& options = {});
 
-// BGR CV_8UC3 -> grey CV_32FC1 in [0, 1], less the highlights (SuppressHighlights) unless
+// BGR CV_8UC3 -> grey CV_32FC1 in [0, 1], less the highlights (SpecularLayer) unless
 // options.highlight_margin_levels is 0.
 cv::Mat ToGreyFloat(const cv::Mat& bgr, const MvsOptions& options = {});
 
-// The image less its estimated specular layer (MvsOptions::highlight_*), BGR CV_32FC3 in 8-bit
-// levels: per pixel s = max(0, m - opening(m) - margin) with m = min(B, G, R), the grey opening
-// by a disc of radius_px; s is taken from every channel of the pixels whose (max - min) / max
-// reaches min_chroma. The dichromatic model: a white light's specular reflection adds the same
-// to every channel, so it lifts min(B, G, R), which on skin is low and varies slowly. Grey
-// texture (newspaper, paper) is left alone; skin texture fainter than the margin too. Skin within
-// radius_px of a feature darker than it by more than the margin keeps only the margin's
-// contrast to it (the opening is a local minimum); a median instead of the opening kept that
-// texture but removed little of the highlights (spread25 fused > 2 mm 1.51 %, seed 5 10.3 %).
-cv::Mat SuppressHighlights(const cv::Mat& bgr, double margin_levels, int radius_px,
-                           double min_chroma);
+// The estimated specular layer of a BGR CV_8UC3 image (MvsOptions::highlight_*), CV_32FC1 in
+// 8-bit levels: per pixel s = max(0, m - opening(m) - margin) with m = min(B, G, R), the grey
+// opening by a disc of radius_px, on the pixels whose (max - min) / max reaches min_chroma, else 0.
+// The dichromatic model: a white light's specular reflection adds the same to every channel, so
+// it lifts min(B, G, R), which on skin is low and varies slowly. Grey texture (newspaper, paper)
+// is left alone; skin texture fainter than the margin too. Skin within radius_px of a feature
+// darker than it by more than the margin keeps only the margin's contrast to it (the opening is a
+// local minimum); a median instead of the opening kept that texture but removed little of the
+// highlights (spread25 fused > 2 mm 1.51 %, seed 5 10.3 %).
+cv::Mat SpecularLayer(const cv::Mat& bgr, double margin_levels, int radius_px, double min_chroma);
 
 // stereo_dir/depth_maps/<name>.<kind>.bin and stereo_dir/normal_maps/<name>.<kind>.bin (folders
 // created as needed), COLMAP's format (io/depth_map.h).

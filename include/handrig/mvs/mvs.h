@@ -95,7 +95,7 @@ struct MvsOptions {
   // (81 -> 85 % at 3.5 levels of noise); 0.015 gains a point more but costs completeness under
   // noise (0.83 -> 0.79).
   double ncc_sigma_colour = 0.03;
-  // Highlights (dense_io.h, SuppressHighlights): the images are matched less their estimated
+  // Highlights (dense_io.h, SpecularLayer): the images are matched less their estimated
   // specular layer, which on skin's convex parts (nails, knuckles, the backs of the fingers) is
   // the light's mirror image a few mm inside the skin, seen consistently by every view within its
   // lobe. Where the min(B, G, R) of a chromatic pixel exceeds its grey opening (disc of
