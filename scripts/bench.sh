@@ -105,16 +105,19 @@ run_visibility() {
   fi
 }
 
-# name views pose
-captures=("spread25 25 spread" "spread50 50 spread" "spread100 100 spread" "curl50 50 curl")
+# name views pose seed [more synth options]. flat25L is a left hand; dark25 a dark-skinned one
+# (synth seed 5), where highlights outshine the skin's texture.
+captures=("spread25 25 spread 1" "spread50 50 spread 1" "spread100 100 spread 1" "curl50 50 curl 1"
+          "flat25L 25 flat 2 --hand left" "dark25 25 spread 5")
 results=()
 for c in "${captures[@]}"; do
-  read -r name views pose <<<"$c"
+  read -r name views pose seed more <<<"$c"
   [ -z "$only" ] || [[ ",$only," == *",$name,"* ]] || continue
   capture=$tmp/captures/$name
   if [ ! -f "$capture/gt/images.txt" ]; then
     rm -rf "$capture"
-    "$handrig" synth "$capture" --views "$views" --size 1600x1200 --pose "$pose" --seed 1
+    # shellcheck disable=SC2086  # $more is a list of options
+    "$handrig" synth "$capture" --views "$views" --size 1600x1200 --pose "$pose" --seed "$seed" $more
   fi
   n=${runs:-$([ "$views" -le 25 ] && echo 3 || echo 1)}
   for r in $(seq 1 "$n"); do
