@@ -79,7 +79,8 @@ StageResult RunMvsStage(StageContext& ctx) {
                 "mvs.num_source_views can help");
 
   StageResult result;
-  const double per_view = summary.seconds / std::max<size_t>(1, summary.views.size());
+  const double per_view =
+      (summary.seconds + free_space.seconds) / std::max<size_t>(1, summary.views.size());
   result.summary = {{"views", summary.views.size()},
                     {"views_with_depth", with_depth},
                     {"valid_pixels", valid - free_space.pixels_zeroed},
