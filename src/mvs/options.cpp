@@ -34,6 +34,8 @@ void MvsOptions::Describe(Fields& f) {
   f("filter_min_ncc", filter_min_ncc, "a source is photo-consistent when its NCC is at least this");
   f("filter_min_consistent_views", filter_min_consistent_views,
     "pixels with fewer consistent sources are zeroed");
+  f("filter_num_source_views", filter_num_source_views,
+    "geometric filter: views checked (the sources, then the next best), >= num_source_views");
   f("filter_max_reprojection_error_px", filter_max_reprojection_error_px,
     "geometric filter: forward-backward error limit, px");
   f("filter_max_depth_rel_diff", filter_max_depth_rel_diff,
@@ -94,6 +96,8 @@ void MvsOptions::Check() const {
   Require(filter_min_ncc >= -1 && filter_min_ncc < 1, "mvs.filter_min_ncc", "in [-1, 1)");
   Require(filter_min_consistent_views >= 0 && filter_min_consistent_views <= num_source_views,
           "mvs.filter_min_consistent_views", "in [0, num_source_views]");
+  Require(filter_num_source_views >= 1 && filter_num_source_views <= 32,
+          "mvs.filter_num_source_views", "in [1, 32]");
   Require(filter_max_reprojection_error_px > 0, "mvs.filter_max_reprojection_error_px", "> 0");
   Require(filter_max_depth_rel_diff > 0, "mvs.filter_max_depth_rel_diff", "> 0");
   Require(filter_min_triangulation_angle_deg >= 0 && filter_min_triangulation_angle_deg < 90,

@@ -676,6 +676,8 @@ struct ViewState {
   DepthRange range;
   PixelBox roi;                 // at level 0
   std::vector<size_t> sources;  // indices into scene.views
+  // The views the geometric filter checks against: the sources, then the next by the selection.
+  std::vector<size_t> filter_views;
 };
 
 // Everything RunMvs shares between its passes.
@@ -748,16 +750,22 @@ class MvsRun {
     stats.depth_max = st.range.max;
     const Level& l0 = ref.levels[0];
     st.roi = ScaleBox(view_roi, camera.width, camera.height, l0.width, l0.height);
-    const SourceSelection selection{options_.num_source_views, options_.min_triangulation_angle_deg,
-                                    options_.max_triangulation_angle_deg,
-                                    options_.source_optimal_angle_deg};
+    // The selection is greedy, so its first num_source_views are those a selection of that many
+    // would give.
+    const SourceSelection selection{
+        std::max(options_.num_source_views, options_.filter_num_source_views),
+        options_.min_triangulation_angle_deg, options_.max_triangulation_angle_deg,
+        options_.source_optimal_angle_deg};
     const auto has_image = [&](uint32_t image_id) {
       const auto it = index_of_.find(image_id);
       return it != index_of_.end() && cache_.Available(it->second);
     };
     for (const SourceView& s :
-         SelectSourceViews(scene_.sparse, view.image_id, selection, has_image))
-      st.sources.push_back(index_of_.at(s.image_id));
+         SelectSourceViews(scene_.sparse, view.image_id, selection, has_image)) {
+      const size_t si = index_of_.at(s.image_id);
+      if (static_cast<int>(st.sources.size()) < options_.num_source_views) st.sources.push_back(si);
+      st.filter_views.push_back(si);
+    }
   }
 
   // The pyramids of the sources of v that have an image; drops those that have none.
@@ -879,15 +887,25 @@ class MvsRun {
       std::vector<std::shared_ptr<const ViewPyramid>> srcs;
       std::vector<std::shared_ptr<const ViewMaps>> src_maps;
       std::vector<const FloatMap*> src_depths;
-      std::vector<PosedView> posed;
       for (size_t si : st.sources) {
         auto p = cache_.Get(si);
         auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
         if (!p || !m) continue;
         src_depths.push_back(&m->depth);
-        posed.push_back({p->levels[0].camera, p->cam_from_world});
         srcs.push_back(std::move(p));
         src_maps.push_back(std::move(m));
+      }
+      std::vector<std::shared_ptr<const ViewMaps>> filter_maps;
+      std::vector<const FloatMap*> filter_depths;
+      std::vector<PosedView> filter_posed;
+      for (size_t si : st.filter_views) {
+        auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
+        if (!m) continue;
+        const Image& image = scene_.sparse.images.at(scene_.views[si].image_id);
+        filter_depths.push_back(&m->depth);
+        filter_posed.push_back(
+            {ScaledPinhole(CameraOf(si), m->depth.width, m->depth.height), CamFromWorld(image)});
+        filter_maps.push_back(std::move(m));
       }
       Hypotheses hyp;
       hyp.Resize(ref.width, ref.height);
@@ -912,8 +930,8 @@ class MvsRun {
       const GeometricFilterOptions filter{
           options_.filter_min_consistent_views, options_.filter_max_reprojection_error_px,
           options_.filter_max_depth_rel_diff, options_.filter_min_triangulation_angle_deg};
-      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, posed, src_depths, filter,
-                                   &depth, &normal);
+      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, filter_posed,
+                                   filter_depths, filter, &depth, &normal);
       FilterEdgesAndSpeckles(options_, &depth, &normal);
       stats.seconds_geometric_filter += SecondsSince(filter_start);
     }

@@ -174,6 +174,61 @@ TEST(PatchMatch, TheRimOfAFaintFingerOnATexturedTableIsNotPulledOntoTheTable) {
   EXPECT_LT(with_default, 0.5 * with_wide);
 }
 
+// A post (a finger) stands in front of a textured plane (the table); cameras on an arc. The post
+// hides a different strip of the plane from each view, so beside its silhouette in the middle
+// view the plane is hidden from one of that view's two sources: with the filter checking only
+// the sources, those pixels lack a second consistent view; checking more views keeps them.
+struct BandScore {
+  int band_pixels = 0, with_depth = 0, wrong = 0;  // wrong: off by more than 1 %
+};
+BandScore PlaneBesideThePost(int filter_views) {
+  test::Surface post, plane;
+  post.shape = test::Surface::Shape::kCylinder;
+  post.radius = 0.03;
+  post.centre = Eigen::Vector3d(0, 0, 0.8);
+  post.grey_low = 0.1, post.grey_high = 0.5;
+  plane.centre = Eigen::Vector3d(0, 0, 1.0);
+  plane.grey_low = 0.5, plane.grey_high = 1.0;
+  const test::SyntheticScene s = test::MakeScene(test::Layers{{post, plane}}, 7, 10);
+  MvsOptions o = TestOptions();
+  o.num_source_views = 2;
+  o.num_best_views = 1;
+  o.filter_num_source_views = filter_views;
+  o.max_cached_views = 8;
+  o.roi = MvsRoi::kFull;  // the hand ROI would be the post's box
+  Collected out;
+  RunMvs(s.scene, o, Collect(&out));
+  const FloatMap& gt = s.gt_depth[3];
+  const FloatMap& depth = out.geometric.at(s.scene.views[3].name).depth;
+  const auto on_plane = [&](int r, int c) { return gt.at(r, c) > 0.95; };
+  BandScore score;
+  for (int r = 8; r < gt.height - 8; ++r)
+    for (int c = 8; c < gt.width - 8; ++c) {
+      if (!on_plane(r, c)) continue;
+      bool near_post = false;  // within 20 px of the post's silhouette, along the row
+      for (int dc = -20; dc <= 20 && !near_post; ++dc)
+        near_post = c + dc >= 0 && c + dc < gt.width && !on_plane(r, c + dc);
+      if (!near_post) continue;
+      ++score.band_pixels;
+      if (depth.at(r, c) <= 0) continue;
+      ++score.with_depth;
+      score.wrong += std::abs(depth.at(r, c) - gt.at(r, c)) > 0.01 * gt.at(r, c);
+    }
+  return score;
+}
+
+TEST(PatchMatch, TheGeometricFilterChecksViewsBeyondTheSources) {
+  const BandScore sources_only = PlaneBesideThePost(2);
+  const BandScore more = PlaneBesideThePost(6);
+  std::printf(
+      "plane beside the post: %d px; with depth %d (2 views checked), %d (6); wrong %d, %d\n",
+      sources_only.band_pixels, sources_only.with_depth, more.with_depth, sources_only.wrong,
+      more.wrong);
+  ASSERT_GT(sources_only.band_pixels, 500);
+  EXPECT_GT(more.with_depth, sources_only.with_depth + sources_only.band_pixels / 10);
+  EXPECT_LT(more.wrong, 0.02 * more.with_depth);
+}
+
 TEST(PatchMatch, ViewWithoutSparsePointsGetsEmptyMapsAndAWarning) {
   test::Surface plane;
   auto s = test::MakeScene(plane, 5, 8, 128, 96, 120);

@@ -29,8 +29,11 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   options = MvsOptions();
   options.highlight_radius_px = 0;
   EXPECT_THROW(options.Check(), InputError);
+  options = MvsOptions();
+  options.filter_num_source_views = 0;
+  EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 36u);
+  EXPECT_EQ(FieldsOf(o2).size(), 37u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");

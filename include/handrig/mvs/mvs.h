@@ -121,6 +121,21 @@ struct MvsOptions {
   double filter_max_depth_rel_diff = 0.01;        // geometric: |d_src_map - d_projected| / d limit
   double filter_min_triangulation_angle_deg = 3;  // a source counts as consistent only when the
                                                   // angle at the point reaches this (COLMAP's 3)
+  // The geometric filter checks each depth against the photometric maps of this many views (the
+  // matching sources, then the next by the same selection; never fewer than the sources). Their
+  // depth maps (4 bytes per pixel each) are held while a view is filtered. Beside a finger's
+  // silhouette, and on its sides, the surface is often hidden from, or grazing in, one or more
+  // of the few matching sources while other views see it well; with the sources alone (5) such
+  // pixels lack the second consistent view. Measured 5 -> 15 (the stages from mvs on again on the
+  // same workspaces), spread25 / flat25L / curl50: hand pixels with a depth 0.741 -> 0.796 /
+  // 0.789 -> 0.824 / 0.709 -> 0.755; within 1 mm 0.897 -> 0.882 / 0.916 -> 0.905 / 0.907 ->
+  // 0.889; off by > 5 mm 0.80 -> 0.98 / 0.48 -> 0.60 / 1.17 -> 1.55 %; fused points > 2 mm off
+  // 0.74 -> 0.78 / 0.92 -> 0.996 / 0.43 -> 0.64 %; mesh mean 1.25 -> 1.27 / 1.21 -> 1.20 / 2.68
+  // -> 2.57 mm. 10 views gave 0.788 on spread25, 24 (all) 0.797. With
+  // filter_max_reprojection_error_px 1.5 as well, 0.828 / 0.847 / -, but the masks took in more
+  // of the table beside the fingers (spread25 precision 0.973 -> 0.961) and the spread25 mesh lost
+  // accuracy (1.25 -> 1.32 mm).
+  int filter_num_source_views = 15;
   // Occlusion edges (patch_match.h, RemoveOcclusionRims), on the final maps (geometric, or
   // photometric without geom_consistency): pixels within far_radius px of a nearer surface, or
   // near_radius px of a farther one, are zeroed when the depth step exceeds
