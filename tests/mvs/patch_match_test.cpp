@@ -6,6 +6,8 @@
 #include <cmath>
 #include <cstdio>
 #include <map>
+#include <tuple>
+#include <utility>
 
 #include "handrig/mvs/mvs.h"
 #include "synthetic_scene.h"
@@ -132,15 +134,22 @@ TEST(PatchMatch, RecoversASphereCoarseToFine) {
 // A faint cylinder (a finger) lying on a bright, strongly textured plane (a printed table):
 // windows on the finger's rim hold both, and NCC, normalised by variance, follows the textured
 // part unless the bilateral weights drop it.
+// A textured cylinder (axis along world y, at z = cylinder_z) in front of a textured plane
+// facing the cameras at z = plane_z; greys as {low, high}.
+test::Layers CylinderBeforeAPlane(double radius, double cylinder_z, std::pair<float, float> grey,
+                                  double plane_z, std::pair<float, float> plane_grey) {
+  test::Surface cylinder, plane;
+  cylinder.shape = test::Surface::Shape::kCylinder;
+  cylinder.radius = radius;
+  cylinder.centre = Eigen::Vector3d(0, 0, cylinder_z);
+  std::tie(cylinder.grey_low, cylinder.grey_high) = grey;
+  plane.centre = Eigen::Vector3d(0, 0, plane_z);
+  std::tie(plane.grey_low, plane.grey_high) = plane_grey;
+  return test::Layers{{cylinder, plane}};
+}
+
 test::SyntheticScene FingerOnATable() {
-  test::Surface finger, table;
-  finger.shape = test::Surface::Shape::kCylinder;
-  finger.radius = 0.1;
-  finger.centre = Eigen::Vector3d(0, 0, 1.1);
-  finger.grey_low = 0.30, finger.grey_high = 0.38;
-  table.centre = Eigen::Vector3d(0, 0, 1.2);
-  table.grey_low = 0.6, table.grey_high = 1.0;
-  return test::MakeScene(test::Layers{{finger, table}}, 3, 10);
+  return test::MakeScene(CylinderBeforeAPlane(0.1, 1.1, {0.30f, 0.38f}, 1.2, {0.6f, 1.0f}), 3, 10);
 }
 
 // The share of the finger's rim pixels (within 5 px of the table, middle view) whose geometric
@@ -182,14 +191,8 @@ struct BandScore {
   int band_pixels = 0, with_depth = 0, wrong = 0;  // wrong: off by more than 1 %
 };
 BandScore PlaneBesideThePost(int filter_views) {
-  test::Surface post, plane;
-  post.shape = test::Surface::Shape::kCylinder;
-  post.radius = 0.03;
-  post.centre = Eigen::Vector3d(0, 0, 0.8);
-  post.grey_low = 0.1, post.grey_high = 0.5;
-  plane.centre = Eigen::Vector3d(0, 0, 1.0);
-  plane.grey_low = 0.5, plane.grey_high = 1.0;
-  const test::SyntheticScene s = test::MakeScene(test::Layers{{post, plane}}, 7, 10);
+  const test::SyntheticScene s =
+      test::MakeScene(CylinderBeforeAPlane(0.03, 0.8, {0.1f, 0.5f}, 1.0, {0.5f, 1.0f}), 7, 10);
   MvsOptions o = TestOptions();
   o.num_source_views = 2;
   o.num_best_views = 1;
