@@ -868,6 +868,27 @@ class MvsRun {
                   stats.seconds);
   }
 
+  // The photometric depth maps of the views that view v's geometric filter checks, with their
+  // cameras at the maps' size.
+  struct CheckedViews {
+    std::vector<std::shared_ptr<const ViewMaps>> maps;  // keeps `depths` alive
+    std::vector<const FloatMap*> depths;
+    std::vector<PosedView> posed;
+  };
+  CheckedViews FilterViews(size_t v) {
+    CheckedViews out;
+    for (size_t si : states_[v].filter_views) {
+      auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
+      if (!m) continue;
+      const Image& image = scene_.sparse.images.at(scene_.views[si].image_id);
+      out.depths.push_back(&m->depth);
+      out.posed.push_back(
+          {ScaledPinhole(CameraOf(si), m->depth.width, m->depth.height), CamFromWorld(image)});
+      out.maps.push_back(std::move(m));
+    }
+    return out;
+  }
+
   void Geometric(size_t v) {
     const auto view_start = std::chrono::steady_clock::now();
     MvsViewStats& stats = summary_.views[v];
@@ -895,18 +916,7 @@ class MvsRun {
         srcs.push_back(std::move(p));
         src_maps.push_back(std::move(m));
       }
-      std::vector<std::shared_ptr<const ViewMaps>> filter_maps;
-      std::vector<const FloatMap*> filter_depths;
-      std::vector<PosedView> filter_posed;
-      for (size_t si : st.filter_views) {
-        auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
-        if (!m) continue;
-        const Image& image = scene_.sparse.images.at(scene_.views[si].image_id);
-        filter_depths.push_back(&m->depth);
-        filter_posed.push_back(
-            {ScaledPinhole(CameraOf(si), m->depth.width, m->depth.height), CamFromWorld(image)});
-        filter_maps.push_back(std::move(m));
-      }
+      const CheckedViews checked = FilterViews(v);
       Hypotheses hyp;
       hyp.Resize(ref.width, ref.height);
       for (int r = 0; r < ref.height; ++r)
@@ -930,8 +940,8 @@ class MvsRun {
       const GeometricFilterOptions filter{
           options_.filter_min_consistent_views, options_.filter_max_reprojection_error_px,
           options_.filter_max_depth_rel_diff, options_.filter_min_triangulation_angle_deg};
-      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, filter_posed,
-                                   filter_depths, filter, &depth, &normal);
+      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, checked.posed,
+                                   checked.depths, filter, &depth, &normal);
       FilterEdgesAndSpeckles(options_, &depth, &normal);
       stats.seconds_geometric_filter += SecondsSince(filter_start);
     }
