@@ -44,7 +44,9 @@
 // Memory: bounded by options.max_cached_views when the scene's images are loaded on demand
 // (DenseView::load_grey, as LoadDenseScene does) and RunMvs gets a map loader: an LRU cache holds
 // the image pyramids (about 5 bytes per pixel) and the photometric maps (16 bytes per pixel) of
-// that many views. Otherwise all images and all photometric maps stay in memory.
+// that many views; filtering a view also holds the depth maps (4 bytes per pixel) of the
+// filter_num_source_views views it checks. Otherwise all images and all photometric maps stay in
+// memory.
 #include <functional>
 #include <opencv2/core.hpp>
 #include <optional>
