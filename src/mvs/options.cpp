@@ -35,7 +35,7 @@ void MvsOptions::Describe(Fields& f) {
   f("filter_min_consistent_views", filter_min_consistent_views,
     "pixels with fewer consistent sources are zeroed");
   f("filter_num_source_views", filter_num_source_views,
-    "geometric filter: views checked (the sources, then the next best), >= num_source_views");
+    "geometric filter: views checked (the sources, then the next best; never fewer than them)");
   f("filter_max_reprojection_error_px", filter_max_reprojection_error_px,
     "geometric filter: forward-backward error limit, px");
   f("filter_max_depth_rel_diff", filter_max_depth_rel_diff,
