@@ -45,24 +45,26 @@ StageResult RunMvsStage(StageContext& ctx) {
   if (options.roi == MvsRoi::kHand)
     hand_boxes = SetHandBoxes(ImageHandsFromJson(ReadJson(ctx.In("keypoints/2d.json"))), &scene);
   const auto stereo = ctx.Out("dense/stereo/patch-match.cfg").parent_path();
+  // The geometric passes' unfiltered maps are not outputs: they stay in the stage's temp folder.
+  const auto passes = ctx.tmp / "geometric_passes";
+  const auto dir_of = [&](MapKind kind) {
+    return kind == MapKind::kGeometricUnfiltered ? passes : stereo;
+  };
   const auto on_view = [&](const MvsViewResult& view) {
-    WriteViewMaps(stereo, view);
+    WriteViewMaps(dir_of(view.kind), view);
     spdlog::debug("mvs: {} {}: {} valid pixels, sources {}", MapKindName(view.kind), view.name,
                   view.num_valid, fmt::format("{}", fmt::join(view.source_names, ",")));
   };
-  // The geometric pass reads the photometric maps back from the files just written, so that
-  // memory stays bounded by mvs.max_cached_views views.
-  const auto reload = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
-    return ReadViewMaps(stereo, name, MapKind::kPhotometric, depth, normal);
+  // The geometric passes read the maps back from the files just written, so that memory stays
+  // bounded by mvs.max_cached_views views.
+  const auto reload = [&](const std::string& name, MapKind kind, FloatMap* depth,
+                          FloatMap* normal) {
+    return ReadViewMaps(dir_of(kind), name, kind, depth, normal);
   };
   const MvsSummary summary = RunMvs(scene, options, on_view, reload);
   const MapKind final_kind = options.geom_consistency ? MapKind::kGeometric : MapKind::kPhotometric;
-  const FreeSpaceSummary free_space = FilterFreeSpaceViolations(
-      scene, options, final_kind,
-      [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
-        return ReadViewMaps(stereo, name, final_kind, depth, normal);
-      },
-      on_view);
+  const FreeSpaceSummary free_space =
+      FilterFreeSpaceViolations(scene, options, final_kind, reload, on_view);
   WriteStereoConfigs(stereo, summary);
 
   long valid = 0, roi_pixels = 0;

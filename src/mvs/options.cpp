@@ -10,7 +10,9 @@ void MvsOptions::Describe(Fields& f) {
   f("num_refine_iterations", num_refine_iterations,
     "sweeps at each finer scale, starting from the upsampled coarser result");
   f("num_geom_iterations", num_geom_iterations,
-    "sweeps of the geometric-consistency pass (0: only its filter on the photometric maps)");
+    "sweeps of each geometric-consistency pass (0: only its filter on the photometric maps)");
+  f("num_geom_passes", num_geom_passes,
+    "geometric passes; later ones match against the previous pass's unfiltered maps");
   f("num_scales", num_scales, "coarse-to-fine levels (1 = full resolution only)");
   f("num_source_views", num_source_views, "source views selected per reference view");
   f("num_best_views", num_best_views, "multi-view cost: mean of the best K source costs");
@@ -71,6 +73,7 @@ void MvsOptions::Check() const {
   Require(num_iterations >= 1 && num_iterations <= 20, "mvs.num_iterations", "in [1, 20]");
   Require(num_refine_iterations >= 1 && num_refine_iterations <= 20, "mvs.num_refine_iterations",
           "in [1, 20]");
+  Require(num_geom_passes >= 1 && num_geom_passes <= 5, "mvs.num_geom_passes", "in [1, 5]");
   Require(num_geom_iterations >= 0 && num_geom_iterations <= 20, "mvs.num_geom_iterations",
           "in [0, 20]");
   Require(num_scales >= 1 && num_scales <= 4, "mvs.num_scales", "in [1, 4]");
@@ -119,7 +122,15 @@ void MvsOptions::Check() const {
 }
 
 std::string MapKindName(MapKind kind) {
-  return kind == MapKind::kPhotometric ? "photometric" : "geometric";
+  switch (kind) {
+    case MapKind::kPhotometric:
+      return "photometric";
+    case MapKind::kGeometric:
+      return "geometric";
+    case MapKind::kGeometricUnfiltered:
+      return "geometric_unfiltered";
+  }
+  return "";
 }
 
 }  // namespace handrig

@@ -630,12 +630,12 @@ struct ViewMaps {
 // suffices (a source view).
 enum class MapsNeeded { kDepth, kDepthAndNormal };
 
-// The photometric maps of the views, for the geometric pass. Without a loader all are kept;
+// The maps of one kind of every view, for the geometric passes. Without a loader all are kept;
 // with one, the `capacity` most recently used are kept and the others are read back through it.
 class MapStore {
  public:
-  MapStore(const MvsMapLoader& loader, size_t capacity, size_t num_views)
-      : loader_(loader), capacity_(capacity), cached_(num_views) {}
+  MapStore(const MvsMapLoader& loader, MapKind kind, size_t capacity, size_t num_views)
+      : loader_(loader), kind_(kind), capacity_(capacity), cached_(num_views) {}
 
   void Put(size_t v, ViewMaps maps) {
     cached_[v] = std::make_shared<const ViewMaps>(std::move(maps));
@@ -648,7 +648,7 @@ class MapStore {
     if (!cached_[v] || (with_normal && cached_[v]->normal.width == 0)) {
       if (!loader_) return nullptr;
       ViewMaps maps;
-      if (!loader_(name, &maps.depth, with_normal ? &maps.normal : nullptr)) return nullptr;
+      if (!loader_(name, kind_, &maps.depth, with_normal ? &maps.normal : nullptr)) return nullptr;
       cached_[v] = std::make_shared<const ViewMaps>(std::move(maps));
     }
     Touch(v);
@@ -666,6 +666,7 @@ class MapStore {
   }
 
   const MvsMapLoader& loader_;
+  MapKind kind_;
   size_t capacity_;
   std::vector<std::shared_ptr<const ViewMaps>> cached_;
   std::list<size_t> lru_;
@@ -684,12 +685,14 @@ struct ViewState {
 class MvsRun {
  public:
   MvsRun(const DenseScene& scene, const MvsOptions& options, const MvsViewCallback& on_view,
-         const MvsMapLoader& load_photometric)
+         const MvsMapLoader& load_maps)
       : scene_(scene),
         options_(options),
         on_view_(on_view),
         cache_(scene, options, options.max_cached_views),
-        maps_(load_photometric, options.max_cached_views, scene.views.size()),
+        maps_(load_maps, MapKind::kPhotometric, options.max_cached_views, scene.views.size()),
+        unfiltered_(load_maps, MapKind::kGeometricUnfiltered, options.max_cached_views,
+                    scene.views.size()),
         states_(scene.views.size()),
         hand_points_(SceneHandPoints(scene)) {
     for (size_t v = 0; v < scene.views.size(); ++v) index_of_[scene.views[v].image_id] = v;
@@ -700,14 +703,15 @@ class MvsRun {
   MvsSummary Run() {
     const auto start = std::chrono::steady_clock::now();
     const size_t nv = scene_.views.size();
-    Progress progress("mvs", static_cast<long>(nv * (options_.geom_consistency ? 2 : 1)));
+    const int passes = options_.geom_consistency ? options_.num_geom_passes : 0;
+    Progress progress("mvs", static_cast<long>(nv * (1 + passes)));
     for (size_t v = 0; v < nv; ++v) {
       Photometric(v);
       progress.Tick();
     }
-    if (options_.geom_consistency)
+    for (int pass = 1; pass <= passes; ++pass)
       for (size_t v = 0; v < nv; ++v) {
-        Geometric(v);
+        Geometric(v, pass);
         progress.Tick();
       }
     if (std::none_of(states_.begin(), states_.end(), [](const ViewState& s) { return s.usable; }))
@@ -733,6 +737,12 @@ class MvsRun {
 
   const Camera& CameraOf(size_t v) const {
     return scene_.sparse.cameras.at(scene_.sparse.images.at(scene_.views[v].image_id).camera_id);
+  }
+
+  // View v's camera at the size of `map`, and its pose.
+  PosedView PosedAt(size_t v, const FloatMap& map) const {
+    return {ScaledPinhole(CameraOf(v), map.width, map.height),
+            CamFromWorld(scene_.sparse.images.at(scene_.views[v].image_id))};
   }
 
   // Depth range, ROI and source views of view v (whose pyramid is `ref`).
@@ -880,84 +890,117 @@ class MvsRun {
     for (size_t si : states_[v].filter_views) {
       auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
       if (!m) continue;
-      const Image& image = scene_.sparse.images.at(scene_.views[si].image_id);
       out.depths.push_back(&m->depth);
-      out.posed.push_back(
-          {ScaledPinhole(CameraOf(si), m->depth.width, m->depth.height), CamFromWorld(image)});
+      out.posed.push_back(PosedAt(si, m->depth));
       out.maps.push_back(std::move(m));
     }
     return out;
   }
 
-  void Geometric(size_t v) {
+  // Geometric pass `pass` (1 = the first) over view v. With more than one pass every pass emits
+  // and keeps its unfiltered maps, which the next pass reads; the last pass filters and emits the
+  // final maps.
+  void Geometric(size_t v, int pass) {
     const auto view_start = std::chrono::steady_clock::now();
     MvsViewStats& stats = summary_.views[v];
-    ViewState& st = states_[v];
     if (!stats.has_maps) return;
-    const std::shared_ptr<const ViewMaps> own =
-        maps_.Get(v, stats.name, MapsNeeded::kDepthAndNormal);
-    const std::shared_ptr<const ViewPyramid> pyramid = st.usable ? cache_.Get(v) : nullptr;
-    const cv::Size size = FinestSize(CameraOf(v), options_.max_image_size);
-    FloatMap depth = FloatMap::Filled(size.width, size.height, 1, 0);
-    FloatMap normal = FloatMap::Filled(size.width, size.height, 3, 0);
-    if (st.usable && (!own || !pyramid)) {
-      Warn(stats.name + ": photometric maps or image unreadable in the geometric pass; empty map");
-    } else if (st.usable) {
-      depth = own->depth, normal = own->normal;
-      const Level& ref = pyramid->levels[0];
-      std::vector<std::shared_ptr<const ViewPyramid>> srcs;
-      std::vector<std::shared_ptr<const ViewMaps>> src_maps;
-      std::vector<const FloatMap*> src_depths;
-      for (size_t si : st.sources) {
-        auto p = cache_.Get(si);
-        auto m = maps_.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
-        if (!p || !m) continue;
-        src_depths.push_back(&m->depth);
-        srcs.push_back(std::move(p));
-        src_maps.push_back(std::move(m));
-      }
-      const CheckedViews checked = FilterViews(v);
-      Hypotheses hyp;
-      hyp.Resize(ref.width, ref.height);
-      for (int r = 0; r < ref.height; ++r)
-        for (int c = 0; c < ref.width; ++c) {
-          const size_t i = static_cast<size_t>(r) * ref.width + c;
-          hyp.depth[i] = depth.at(r, c);
-          for (int k = 0; k < 3; ++k) hyp.normal[3 * i + k] = normal.at(r, c, k);
-        }
-      const std::vector<SourceCtx> ctx = MakeSources(*pyramid, 0, Raw(srcs), src_depths);
-      PatchMatcher matcher(ref, ctx, st.range, st.roi, options_, true);
-      const uint64_t seed = (static_cast<uint64_t>(v) << 32) ^ 0xfeedull;
-      const auto geom_start = std::chrono::steady_clock::now();
-      if (!ctx.empty() && options_.num_geom_iterations > 0) {  // 0: the filter alone
-        matcher.Initialise(&hyp, seed);
-        for (int it = 0; it < options_.num_geom_iterations; ++it)
-          stats.hypotheses_scored += matcher.Iterate(&hyp, it + 2, seed + it + 1);
-      }
-      stats.seconds_geometric += SecondsSince(geom_start);
-      const auto filter_start = std::chrono::steady_clock::now();
-      ToMaps(hyp, st.roi, &depth, &normal);
-      const GeometricFilterOptions filter{
-          options_.filter_min_consistent_views, options_.filter_max_reprojection_error_px,
-          options_.filter_max_depth_rel_diff, options_.filter_min_triangulation_angle_deg};
-      FilterByGeometricConsistency({ref.camera, pyramid->cam_from_world}, checked.posed,
-                                   checked.depths, filter, &depth, &normal);
-      FilterEdgesAndSpeckles(options_, &depth, &normal);
-      stats.seconds_geometric_filter += SecondsSince(filter_start);
+    const bool usable = states_[v].usable;
+    std::optional<ViewMaps> maps = usable ? MatchGeometric(v, pass) : std::nullopt;
+    if (maps && options_.num_geom_passes > 1) {
+      Emit(MapKind::kGeometricUnfiltered, v, maps->depth, maps->normal);
+      unfiltered_.Put(v, *maps);
     }
-    stats.valid_geometric = Emit(MapKind::kGeometric, v, depth, normal);
-    if (st.usable && stats.valid_geometric == 0) Warn(stats.name + ": no valid geometric depth");
+    if (pass == options_.num_geom_passes) {
+      if (maps)
+        FilterGeometric(v, &*maps);
+      else
+        maps = EmptyMaps(v);
+      stats.valid_geometric = Emit(MapKind::kGeometric, v, maps->depth, maps->normal);
+      if (usable && stats.valid_geometric == 0) Warn(stats.name + ": no valid geometric depth");
+    }
     const double secs = SecondsSince(view_start);
     stats.seconds += secs;
-    spdlog::debug("mvs: {} geometric: {} valid px, {:.1f} s", stats.name, stats.valid_geometric,
-                  secs);
+    spdlog::debug("mvs: {} geometric pass {}: {} valid px, {:.1f} s", stats.name, pass,
+                  stats.valid_geometric, secs);
+  }
+
+  ViewMaps EmptyMaps(size_t v) const {
+    const cv::Size size = FinestSize(CameraOf(v), options_.max_image_size);
+    return {FloatMap::Filled(size.width, size.height, 1, 0),
+            FloatMap::Filled(size.width, size.height, 3, 0)};
+  }
+
+  // The sweeps of a geometric pass over view v, from its own and its sources' maps of the pass
+  // before (the photometric ones in the first pass); the maps before any filter. nullopt (with a
+  // warning) when its maps or image cannot be read.
+  std::optional<ViewMaps> MatchGeometric(size_t v, int pass) {
+    MvsViewStats& stats = summary_.views[v];
+    const ViewState& st = states_[v];
+    MapStore& input = pass == 1 ? maps_ : unfiltered_;
+    const std::shared_ptr<const ViewMaps> own =
+        input.Get(v, stats.name, MapsNeeded::kDepthAndNormal);
+    const std::shared_ptr<const ViewPyramid> pyramid = cache_.Get(v);
+    if (!own || !pyramid) {
+      Warn(fmt::format("{}: maps or image unreadable in geometric pass {}; empty map", stats.name,
+                       pass));
+      return std::nullopt;
+    }
+    const Level& ref = pyramid->levels[0];
+    std::vector<std::shared_ptr<const ViewPyramid>> srcs;
+    std::vector<std::shared_ptr<const ViewMaps>> src_maps;
+    std::vector<const FloatMap*> src_depths;
+    for (size_t si : st.sources) {
+      auto p = cache_.Get(si);
+      auto m = input.Get(si, scene_.views[si].name, MapsNeeded::kDepth);
+      if (!p || !m) continue;
+      src_depths.push_back(&m->depth);
+      srcs.push_back(std::move(p));
+      src_maps.push_back(std::move(m));
+    }
+    Hypotheses hyp;
+    hyp.Resize(ref.width, ref.height);
+    for (int r = 0; r < ref.height; ++r)
+      for (int c = 0; c < ref.width; ++c) {
+        const size_t i = static_cast<size_t>(r) * ref.width + c;
+        hyp.depth[i] = own->depth.at(r, c);
+        for (int k = 0; k < 3; ++k) hyp.normal[3 * i + k] = own->normal.at(r, c, k);
+      }
+    const std::vector<SourceCtx> ctx = MakeSources(*pyramid, 0, Raw(srcs), src_depths);
+    PatchMatcher matcher(ref, ctx, st.range, st.roi, options_, true);
+    const uint64_t seed =
+        (static_cast<uint64_t>(v) << 32) ^ 0xfeedull ^ (static_cast<uint64_t>(pass - 1) << 16);
+    const auto start = std::chrono::steady_clock::now();
+    if (!ctx.empty() && options_.num_geom_iterations > 0) {  // 0: the filter alone
+      matcher.Initialise(&hyp, seed);
+      for (int it = 0; it < options_.num_geom_iterations; ++it)
+        stats.hypotheses_scored += matcher.Iterate(&hyp, it + 2, seed + it + 1);
+    }
+    stats.seconds_geometric += SecondsSince(start);
+    ViewMaps maps = {own->depth, own->normal};
+    ToMaps(hyp, st.roi, &maps.depth, &maps.normal);
+    return maps;
+  }
+
+  // Zeroes the depths of view v that too few of its filter views' photometric maps agree with,
+  // then its occlusion rims and speckles.
+  void FilterGeometric(size_t v, ViewMaps* maps) {
+    const auto start = std::chrono::steady_clock::now();
+    const CheckedViews checked = FilterViews(v);
+    const GeometricFilterOptions filter{
+        options_.filter_min_consistent_views, options_.filter_max_reprojection_error_px,
+        options_.filter_max_depth_rel_diff, options_.filter_min_triangulation_angle_deg};
+    FilterByGeometricConsistency(PosedAt(v, maps->depth), checked.posed, checked.depths, filter,
+                                 &maps->depth, &maps->normal);
+    FilterEdgesAndSpeckles(options_, &maps->depth, &maps->normal);
+    summary_.views[v].seconds_geometric_filter += SecondsSince(start);
   }
 
   const DenseScene& scene_;
   const MvsOptions& options_;
   const MvsViewCallback& on_view_;
   PyramidCache cache_;
-  MapStore maps_;
+  MapStore maps_;        // photometric
+  MapStore unfiltered_;  // the latest geometric pass's, before the filters
   std::vector<ViewState> states_;
   std::vector<uint64_t> hand_points_;  // sparse points inside the 2D hand boxes of two views
   std::map<uint32_t, size_t> index_of_;
@@ -978,7 +1021,7 @@ FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOpt
   std::vector<std::vector<Eigen::Vector3f>> points(nv);
   for (size_t v = 0; v < nv; ++v) {
     FloatMap depth;
-    if (!load(scene.views[v].name, &depth, nullptr)) continue;
+    if (!load(scene.views[v].name, kind, &depth, nullptr)) continue;
     const Image& image = scene.sparse.images.at(scene.views[v].image_id);
     const Camera& camera = scene.sparse.cameras.at(image.camera_id);
     views[v] = PosedView{ScaledPinhole(camera, depth.width, depth.height), CamFromWorld(image)};
@@ -990,7 +1033,7 @@ FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOpt
                                 options.filter_free_space_min_share};
   for (size_t v = 0; v < nv; ++v) {
     FloatMap depth, normal;
-    if (!views[v] || !load(scene.views[v].name, &depth, &normal)) continue;
+    if (!views[v] || !load(scene.views[v].name, kind, &depth, &normal)) continue;
     std::vector<const std::vector<Eigen::Vector3f>*> others;
     for (size_t o = 0; o < nv; ++o)
       if (o != v && views[o]) others.push_back(&points[o]);
@@ -1002,9 +1045,9 @@ FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOpt
 }
 
 MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
-                  const MvsViewCallback& on_view, const MvsMapLoader& load_photometric) {
+                  const MvsViewCallback& on_view, const MvsMapLoader& load_maps) {
   options.Check();
-  return MvsRun(scene, options, on_view, load_photometric).Run();
+  return MvsRun(scene, options, on_view, load_maps).Run();
 }
 
 }  // namespace handrig

@@ -42,6 +42,8 @@ fused=$(json "$ws/manifest.json" "m['stages']['fusion']['summary']['points']")
 echo "fused points: $fused; mvs: $(json "$ws/manifest.json" "m['stages']['mvs']['summary']")"
 check "fused cloud has > 5000 points" test "$fused" -gt 5000
 check "COLMAP-layout depth maps" test -f "$ws/dense/stereo/depth_maps/$(ls "$ws/dense/images" | head -1).geometric.bin"
+check "the geometric passes' unfiltered maps are not kept" \
+  test -z "$(find "$ws" -name '*.geometric_unfiltered.bin' | head -1)"
 "$handrig" eval -w "$ws" --gt "$src/samples/hand24/gt" --json "$tmp/eval.json" >"$tmp/eval.log" 2>&1
 check "eval exits 0" test $? -eq 0
 mpjpe=$(json "$tmp/eval.json" "m['joints']['mpjpe_mm']")

@@ -17,11 +17,15 @@ namespace {
 
 struct Collected {
   std::map<std::string, MvsViewResult> photometric, geometric;
+  std::map<std::string, std::vector<MvsViewResult>> unfiltered;  // per geometric pass
 };
 
 MvsViewCallback Collect(Collected* out) {
   return [out](const MvsViewResult& r) {
-    (r.kind == MapKind::kPhotometric ? out->photometric : out->geometric)[r.name] = r;
+    if (r.kind == MapKind::kGeometricUnfiltered)
+      out->unfiltered[r.name].push_back(r);
+    else
+      (r.kind == MapKind::kPhotometric ? out->photometric : out->geometric)[r.name] = r;
   };
 }
 
@@ -232,6 +236,61 @@ TEST(PatchMatch, TheGeometricFilterChecksViewsBeyondTheSources) {
   EXPECT_LT(more.wrong, 0.02 * more.with_depth);
 }
 
+// A faintly textured sphere in noisy images: the photometric maps of the views disagree here
+// and there, so a geometric pass that matches against them keeps some of that; a second pass,
+// matching against the first pass's maps, agrees better with the truth. Both runs do the same
+// number of geometric sweeps.
+struct PassesScore {
+  DepthScore unfiltered_first, unfiltered_last, final;
+  size_t unfiltered_per_view = 0;
+};
+PassesScore NoisySphereWithPasses(int passes) {
+  test::Surface sphere;
+  sphere.shape = test::Surface::Shape::kSphere;
+  sphere.centre = Eigen::Vector3d(0, 0, 1);
+  sphere.radius = 0.25;
+  sphere.grey_low = 0.42f, sphere.grey_high = 0.58f;
+  auto s = test::MakeScene(sphere, 5, 8, 192, 144, 180, 0.8);
+  cv::RNG rng(7);
+  for (DenseView& v : s.scene.views) {
+    cv::Mat noise(v.grey.size(), CV_32FC1);
+    rng.fill(noise, cv::RNG::NORMAL, 0, 0.02);
+    v.grey += noise;
+  }
+  MvsOptions o = TestOptions();
+  o.num_scales = 2;
+  o.num_geom_passes = passes;
+  o.num_geom_iterations = 2 / passes;
+  Collected out;
+  RunMvs(s.scene, o, Collect(&out));
+  const std::string ref = s.scene.views[2].name;
+  PassesScore score;
+  score.final = Score(out.geometric.at(ref).depth, s.gt_depth[2]);
+  if (passes > 1) {
+    const std::vector<MvsViewResult>& unfiltered = out.unfiltered.at(ref);
+    score.unfiltered_per_view = unfiltered.size();
+    score.unfiltered_first = Score(unfiltered.front().depth, s.gt_depth[2]);
+    score.unfiltered_last = Score(unfiltered.back().depth, s.gt_depth[2]);
+  }
+  return score;
+}
+
+TEST(PatchMatch, ASecondGeometricPassAgreesBetterWithTheTruth) {
+  const PassesScore one = NoisySphereWithPasses(1);
+  const PassesScore two = NoisySphereWithPasses(2);
+  std::printf(
+      "noisy sphere, final maps: 1 pass median %.5f outliers %.4f completeness %.3f; 2 passes "
+      "%.5f %.4f %.3f; unfiltered outliers pass 1 %.4f, pass 2 %.4f\n",
+      one.final.median_rel, one.final.outliers, one.final.completeness, two.final.median_rel,
+      two.final.outliers, two.final.completeness, two.unfiltered_first.outliers,
+      two.unfiltered_last.outliers);
+  EXPECT_EQ(two.unfiltered_per_view, 2u);  // one per pass
+  EXPECT_LT(two.unfiltered_last.outliers, 0.9 * two.unfiltered_first.outliers);
+  EXPECT_LT(two.final.outliers, one.final.outliers);
+  EXPECT_LT(two.final.median_rel, one.final.median_rel);
+  EXPECT_GT(two.final.completeness, 0.6);
+}
+
 TEST(PatchMatch, ViewWithoutSparsePointsGetsEmptyMapsAndAWarning) {
   test::Surface plane;
   auto s = test::MakeScene(plane, 5, 8, 128, 96, 120);
@@ -289,9 +348,9 @@ TEST(PatchMatch, ViewRoiFromTheHandBoxLimitsTheProcessedRegion) {
   EXPECT_EQ(full.views[1].roi_pixels, 160 * 120);
 }
 
-// Images loaded on demand and photometric maps read back through the loader, with the smallest
-// cache (the reference and its sources): the same maps as with everything in memory, and every
-// view's maps reloaded for the geometric pass.
+// Images loaded on demand and photometric and unfiltered geometric maps read back through the
+// loader, with the smallest cache (the reference and its sources): the same maps as with
+// everything in memory, and every view's maps reloaded for the geometric passes.
 TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
   test::Surface plane;
   plane.normal = Eigen::Vector3d(0.2, -0.1, -1).normalized();
@@ -301,6 +360,7 @@ TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
   o.num_best_views = 1;
   o.filter_min_consistent_views = 1;
   o.max_cached_views = 3;
+  o.num_geom_passes = 2;
   Collected eager;
   RunMvs(s.scene, o, Collect(&eager));
   int loads = 0;
@@ -313,13 +373,21 @@ TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
   }
   Collected lazy;
   int reloads = 0, depth_only = 0;
-  const MvsMapLoader reload = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
+  int unfiltered_reloads = 0;
+  const MvsMapLoader reload = [&](const std::string& name, MapKind kind, FloatMap* depth,
+                                  FloatMap* normal) {
     ++reloads;
-    const auto it = lazy.photometric.find(name);
-    if (it == lazy.photometric.end()) return false;
-    *depth = it->second.depth;
+    const MvsViewResult* maps = nullptr;
+    if (kind == MapKind::kPhotometric && lazy.photometric.count(name))
+      maps = &lazy.photometric.at(name);
+    if (kind == MapKind::kGeometricUnfiltered && lazy.unfiltered.count(name)) {
+      maps = &lazy.unfiltered.at(name).back();  // the latest pass's
+      ++unfiltered_reloads;
+    }
+    if (!maps) return false;
+    *depth = maps->depth;
     if (normal)
-      *normal = it->second.normal;
+      *normal = maps->normal;
     else
       ++depth_only;
     return true;
@@ -328,6 +396,7 @@ TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
   EXPECT_GT(loads, 6);  // evicted pyramids were rebuilt
   EXPECT_GE(reloads, 6);
   EXPECT_GT(depth_only, 0);  // a source view's normals are not read back
+  EXPECT_GT(unfiltered_reloads, 0);  // the second geometric pass read the first one's back
   ASSERT_EQ(lazy.geometric.size(), 6u);
   for (const auto& [name, r] : eager.geometric) {
     const FloatMap& d = lazy.geometric.at(name).depth;

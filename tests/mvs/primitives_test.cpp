@@ -32,8 +32,11 @@ TEST(MvsOptions, DefaultsPassAndBadValuesAreNamed) {
   options = MvsOptions();
   options.filter_num_source_views = 0;
   EXPECT_THROW(options.Check(), InputError);
+  options = MvsOptions();
+  options.num_geom_passes = 0;
+  EXPECT_THROW(options.Check(), InputError);
   MvsOptions o2;
-  EXPECT_EQ(FieldsOf(o2).size(), 37u);
+  EXPECT_EQ(FieldsOf(o2).size(), 38u);
   for (const Field& f : FieldsOf(o2))
     if (f.name == "roi") {
       EXPECT_EQ(f.type, "full|hand");
@@ -371,8 +374,8 @@ TEST(FreeSpaceFilter, RunsOverEveryViewWithMapsAndEmitsThemFiltered) {
   FloatMap& deep = maps[s.scene.views[1].name];
   for (int r = 50; r < 70; ++r)
     for (int c = 70; c < 90; ++c) deep.at(r, c) *= 1.02f;
-  const auto load = [&](const std::string& name, FloatMap* depth, FloatMap* normal) {
-    if (!maps.count(name)) return false;
+  const auto load = [&](const std::string& name, MapKind kind, FloatMap* depth, FloatMap* normal) {
+    if (kind != MapKind::kGeometric || !maps.count(name)) return false;
     *depth = maps[name];
     if (normal) *normal = FloatMap::Filled(depth->width, depth->height, 3, 0.5f);
     return true;

@@ -11,7 +11,7 @@
 //   const fs::path stereo = tmp / "stereo";            // moved to WS/dense/stereo on success
 //   MvsSummary summary = RunMvs(scene, options, [&](const MvsViewResult& r) {
 //     WriteViewMaps(stereo, r);  // depth_maps/<image>.<photometric|geometric>.bin and the same
-//   });                          // names in normal_maps/
+//   }, read_back);               // names in normal_maps/; read_back: an MvsMapLoader
 //   FilterFreeSpaceViolations(scene, options, MapKind::kGeometric, read_back, on_view);
 //                                         // the final maps again, less the depths behind surfaces
 //                                         // that other views saw (specular highlights)
@@ -21,10 +21,12 @@
 // when geom_consistency is false, see MvsSummary::fusion_input_type) reads the maps.
 //
 // Order of callbacks: one photometric result per view (in the order of scene.views), then, when
-// options.geom_consistency is set, one geometric result per view. A view that cannot be processed
-// (no sparse points, no depth range, no source view, no valid depth) still gets all-zero maps of
-// its size (COLMAP's "no depth"), and a warning in MvsSummary::warnings; a view whose image is
-// missing gets no maps and is left out of fusion.cfg.
+// options.geom_consistency is set, per geometric pass one result per view: of kind
+// kGeometricUnfiltered in every pass when there are several (the stage keeps these out of
+// WS/dense/stereo), and of kind kGeometric, the final maps, in the last pass. A view that cannot be
+// processed (no sparse points, no depth range, no source view, no valid depth) still gets all-zero
+// maps of its size (COLMAP's "no depth"), and a warning in MvsSummary::warnings; a view whose image
+// is missing gets no maps and is left out of fusion.cfg.
 //
 // Frames and units: depth is z-depth in the sparse model's units (the workspace frame), 0 =
 // invalid. Normals are unit vectors in the camera frame (x right, y down, z forward) pointing
@@ -44,8 +46,9 @@
 // Memory: bounded by options.max_cached_views when the scene's images are loaded on demand
 // (DenseView::load_grey, as LoadDenseScene does) and RunMvs gets a map loader: an LRU cache holds
 // the image pyramids (about 5 bytes per pixel) and the photometric maps (16 bytes per pixel) of
-// that many views; filtering a view also holds the depth maps (4 bytes per pixel) of the
-// filter_num_source_views views it checks. Otherwise all images and all photometric maps stay in
+// that many views, and as many of the latest geometric pass's unfiltered maps (16 bytes per pixel)
+// when there are several passes; filtering a view also holds the depth maps (4 bytes per pixel)
+// of the filter_num_source_views views it checks. Otherwise all images and all these maps stay in
 // memory.
 #include <functional>
 #include <opencv2/core.hpp>
@@ -73,7 +76,11 @@ struct MvsOptions {
   int window_step = 2;            // sample every window_step-th pixel of the window (1 or 2)
   int num_iterations = 3;         // propagation + refinement sweeps at the coarsest scale
   int num_refine_iterations = 2;  // sweeps at each finer scale (from the upsampled result)
-  int num_geom_iterations = 2;    // sweeps of the geometric-consistency pass (0: its filter only)
+  int num_geom_iterations = 2;    // sweeps of each geometric-consistency pass (0: its filter only)
+  // Geometric passes (ACMM's multi-geometric consistency): the first matches against the
+  // sources' photometric maps, each later one against the latest unfiltered geometric maps,
+  // which agree with each other more; only the last one filters (against the photometric maps).
+  int num_geom_passes = 1;
   int num_scales = 2;             // coarse-to-fine levels, each half the size of the next
   int num_source_views = 5;       // source views selected per reference view
   // Multi-view cost = mean of the best K source costs. A finger's side is often seen well by only
@@ -205,8 +212,11 @@ struct DenseScene {
   std::vector<DenseView> views;  // one per registered image, in the order of sparse.images
 };
 
-enum class MapKind { kPhotometric, kGeometric };
-std::string MapKindName(MapKind kind);  // "photometric" | "geometric" (the file name infix)
+// kGeometricUnfiltered: a geometric pass's maps before its filters, which the next pass reads
+// (only with num_geom_passes > 1; not for fusion).
+enum class MapKind { kPhotometric, kGeometric, kGeometricUnfiltered };
+// "photometric" | "geometric" | "geometric_unfiltered" (the file name infix)
+std::string MapKindName(MapKind kind);
 
 struct MvsViewResult {
   MapKind kind = MapKind::kPhotometric;
@@ -241,11 +251,11 @@ struct MvsSummary {
 };
 
 using MvsViewCallback = std::function<void(const MvsViewResult&)>;
-// Reads back the photometric maps that on_view received for the named view (e.g. from the
-// files WriteViewMaps wrote); false when they cannot be read. normal is null when only the depth
-// is wanted (a source view in the geometric pass: its normals, 3/4 of the bytes, are not used).
+// Reads back the maps of `kind` that on_view received for the named view (e.g. from the files
+// WriteViewMaps wrote); false when they cannot be read. normal is null when only the depth is
+// wanted (a source view in the geometric pass: its normals, 3/4 of the bytes, are not used).
 using MvsMapLoader =
-    std::function<bool(const std::string& name, FloatMap* depth, FloatMap* normal)>;
+    std::function<bool(const std::string& name, MapKind kind, FloatMap* depth, FloatMap* normal)>;
 
 // The visibility filter over the final maps of every view (those fusion reads, of `kind`):
 // `load` reads a view's maps back (false: the view has none and is skipped), `on_view` receives
@@ -261,9 +271,10 @@ FreeSpaceSummary FilterFreeSpaceViolations(const DenseScene& scene, const MvsOpt
                                            const MvsViewCallback& on_view);
 
 // Throws InputError for bad options, Error when the scene has no usable view at all.
-// Without load_photometric every view's photometric maps stay in memory until the geometric pass
-// (16 bytes per pixel per view); with it, at most options.max_cached_views do.
+// Without load_maps every view's photometric maps (and, with more than one geometric pass, its
+// unfiltered geometric maps) stay in memory (16 bytes per pixel per view each); with it, at most
+// options.max_cached_views of each kind do.
 MvsSummary RunMvs(const DenseScene& scene, const MvsOptions& options,
-                  const MvsViewCallback& on_view, const MvsMapLoader& load_photometric = {});
+                  const MvsViewCallback& on_view, const MvsMapLoader& load_maps = {});
 
 }  // namespace handrig
