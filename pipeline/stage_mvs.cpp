@@ -92,6 +92,7 @@ StageResult RunMvsStage(StageContext& ctx) {
                     {"views_with_hand_box", hand_boxes},
                     {"fusion_input_type", summary.fusion_input_type},
                     {"seconds_per_view", per_view},
+                    {"image_loads", summary.image_loads},
                     {"warnings", summary.warnings}};
   result.line = fmt::format(
       "{} of {} views with depth, {:.1f} M valid pixels ({:.2f} M behind surfaces that other "

@@ -605,6 +605,7 @@ class PyramidCache {
     HR_CHECK(grey.type() == CV_32FC1 && grey.cols == camera.width && grey.rows == camera.height,
              "grey image of " + view.name + " must be CV_32FC1 of its camera's size");
     cached_[v] = std::make_shared<const ViewPyramid>(MakePyramid(grey, camera, image, options_));
+    ++loads_;
     lru_.push_front(v);
     while (lru_.size() > capacity_) {
       cached_[lru_.back()].reset();
@@ -613,10 +614,13 @@ class PyramidCache {
     return cached_[v];
   }
 
+  long loads() const { return loads_; }  // pyramids built (images loaded) so far
+
  private:
   const DenseScene& scene_;
   const MvsOptions& options_;
   size_t capacity_;
+  long loads_ = 0;
   std::vector<std::shared_ptr<const ViewPyramid>> cached_;
   std::vector<bool> failed_;
   std::list<size_t> lru_;  // most recent first
@@ -709,9 +713,11 @@ class MvsRun {
       Photometric(v);
       progress.Tick();
     }
+    // The passes alternate direction: the views the pass before ended with, and their sources,
+    // are still in the caches.
     for (int pass = 1; pass <= passes; ++pass)
-      for (size_t v = 0; v < nv; ++v) {
-        Geometric(v, pass);
+      for (size_t i = 0; i < nv; ++i) {
+        Geometric(pass % 2 == 1 ? nv - 1 - i : i, pass);
         progress.Tick();
       }
     if (std::none_of(states_.begin(), states_.end(), [](const ViewState& s) { return s.usable; }))
@@ -719,6 +725,7 @@ class MvsRun {
                   "every view lacks its image, sparse points or a source view with baseline",
                   "check WS/dense/sparse and WS/dense/images (re-run the undistort stage)");
     summary_.seconds = SecondsSince(start);
+    summary_.image_loads = cache_.loads();
     return std::move(summary_);
   }
 

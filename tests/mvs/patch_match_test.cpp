@@ -392,8 +392,9 @@ TEST(PatchMatch, BoundedCacheGivesTheSameMapsAsEverythingInMemory) {
       ++depth_only;
     return true;
   };
-  RunMvs(s.scene, o, Collect(&lazy), reload);
+  const MvsSummary lazy_summary = RunMvs(s.scene, o, Collect(&lazy), reload);
   EXPECT_GT(loads, 6);  // evicted pyramids were rebuilt
+  EXPECT_EQ(lazy_summary.image_loads, loads);
   EXPECT_GE(reloads, 6);
   EXPECT_GT(depth_only, 0);  // a source view's normals are not read back
   EXPECT_GT(unfiltered_reloads, 0);  // the second geometric pass read the first one's back

@@ -21,7 +21,8 @@
 // when geom_consistency is false, see MvsSummary::fusion_input_type) reads the maps.
 //
 // Order of callbacks: one photometric result per view (in the order of scene.views), then, when
-// options.geom_consistency is set, per geometric pass one result per view: of kind
+// options.geom_consistency is set, per geometric pass one result per view (the first pass in
+// the reverse order, the next forward, and so on): of kind
 // kGeometricUnfiltered in every pass when there are several (the stage keeps these out of
 // WS/dense/stereo), and of kind kGeometric, the final maps, in the last pass. A view that cannot be
 // processed (no sparse points, no depth range, no source view, no valid depth) still gets all-zero
@@ -248,6 +249,7 @@ struct MvsSummary {
   std::vector<std::string> warnings;  // one line per problem view
   std::string fusion_input_type;      // "geometric" or "photometric"
   double seconds = 0;
+  long image_loads = 0;  // images loaded and prepared (more than the views: the cache was small)
 };
 
 using MvsViewCallback = std::function<void(const MvsViewResult&)>;
