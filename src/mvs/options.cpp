@@ -121,16 +121,4 @@ void MvsOptions::Check() const {
   Require(max_cached_views > num_source_views, "mvs.max_cached_views", "> num_source_views");
 }
 
-std::string MapKindName(MapKind kind) {
-  switch (kind) {
-    case MapKind::kPhotometric:
-      return "photometric";
-    case MapKind::kGeometric:
-      return "geometric";
-    case MapKind::kGeometricUnfiltered:
-      return "geometric_unfiltered";
-  }
-  return "";
-}
-
 }  // namespace handrig

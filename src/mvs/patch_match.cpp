@@ -904,20 +904,21 @@ class MvsRun {
     return out;
   }
 
-  // Geometric pass `pass` (1 = the first) over view v. With more than one pass every pass emits
-  // and keeps its unfiltered maps, which the next pass reads; the last pass filters and emits the
-  // final maps.
+  // Geometric pass `pass` (1 = the first) over view v. Every pass but the last emits and keeps
+  // its unfiltered maps, which the later passes read; the last one filters and emits the final
+  // maps.
   void Geometric(size_t v, int pass) {
     const auto view_start = std::chrono::steady_clock::now();
     MvsViewStats& stats = summary_.views[v];
     if (!stats.has_maps) return;
     const bool usable = states_[v].usable;
     std::optional<ViewMaps> maps = usable ? MatchGeometric(v, pass) : std::nullopt;
-    if (maps && options_.num_geom_passes > 1) {
+    const bool last = pass == options_.num_geom_passes;
+    if (maps && !last) {
       Emit(MapKind::kGeometricUnfiltered, v, maps->depth, maps->normal);
       unfiltered_.Put(v, *maps);
     }
-    if (pass == options_.num_geom_passes) {
+    if (last) {
       if (maps)
         FilterGeometric(v, &*maps);
       else

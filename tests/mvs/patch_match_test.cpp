@@ -241,7 +241,7 @@ TEST(PatchMatch, TheGeometricFilterChecksViewsBeyondTheSources) {
 // matching against the first pass's maps, agrees better with the truth. Both runs do the same
 // number of geometric sweeps.
 struct PassesScore {
-  DepthScore unfiltered_first, unfiltered_last, final;
+  DepthScore final;
   size_t unfiltered_per_view = 0;
 };
 PassesScore NoisySphereWithPasses(int passes) {
@@ -266,12 +266,7 @@ PassesScore NoisySphereWithPasses(int passes) {
   const std::string ref = s.scene.views[2].name;
   PassesScore score;
   score.final = Score(out.geometric.at(ref).depth, s.gt_depth[2]);
-  if (passes > 1) {
-    const std::vector<MvsViewResult>& unfiltered = out.unfiltered.at(ref);
-    score.unfiltered_per_view = unfiltered.size();
-    score.unfiltered_first = Score(unfiltered.front().depth, s.gt_depth[2]);
-    score.unfiltered_last = Score(unfiltered.back().depth, s.gt_depth[2]);
-  }
+  if (out.unfiltered.count(ref)) score.unfiltered_per_view = out.unfiltered.at(ref).size();
   return score;
 }
 
@@ -280,12 +275,11 @@ TEST(PatchMatch, ASecondGeometricPassAgreesBetterWithTheTruth) {
   const PassesScore two = NoisySphereWithPasses(2);
   std::printf(
       "noisy sphere, final maps: 1 pass median %.5f outliers %.4f completeness %.3f; 2 passes "
-      "%.5f %.4f %.3f; unfiltered outliers pass 1 %.4f, pass 2 %.4f\n",
+      "%.5f %.4f %.3f\n",
       one.final.median_rel, one.final.outliers, one.final.completeness, two.final.median_rel,
-      two.final.outliers, two.final.completeness, two.unfiltered_first.outliers,
-      two.unfiltered_last.outliers);
-  EXPECT_EQ(two.unfiltered_per_view, 2u);  // one per pass
-  EXPECT_LT(two.unfiltered_last.outliers, 0.9 * two.unfiltered_first.outliers);
+      two.final.outliers, two.final.completeness);
+  EXPECT_EQ(one.unfiltered_per_view, 0u);
+  EXPECT_EQ(two.unfiltered_per_view, 1u);  // one per pass but the last
   EXPECT_LT(two.final.outliers, one.final.outliers);
   EXPECT_LT(two.final.median_rel, one.final.median_rel);
   EXPECT_GT(two.final.completeness, 0.6);

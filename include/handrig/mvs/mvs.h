@@ -21,13 +21,12 @@
 // when geom_consistency is false, see MvsSummary::fusion_input_type) reads the maps.
 //
 // Order of callbacks: one photometric result per view (in the order of scene.views), then, when
-// options.geom_consistency is set, per geometric pass one result per view (the first pass in
-// the reverse order, the next forward, and so on): of kind
-// kGeometricUnfiltered in every pass when there are several (the stage keeps these out of
-// WS/dense/stereo), and of kind kGeometric, the final maps, in the last pass. A view that cannot be
-// processed (no sparse points, no depth range, no source view, no valid depth) still gets all-zero
-// maps of its size (COLMAP's "no depth"), and a warning in MvsSummary::warnings; a view whose image
-// is missing gets no maps and is left out of fusion.cfg.
+// options.geom_consistency is set, per geometric pass one result per view (the first pass in the
+// reverse order, the next forward, and so on): of kind kGeometricUnfiltered in every pass but the
+// last (the stage keeps these out of WS/dense/stereo), and of kind kGeometric, the final maps, in
+// the last pass. A view that cannot be processed (no sparse points, no depth range, no source view,
+// no valid depth) still gets all-zero maps of its size (COLMAP's "no depth"), and a warning in
+// MvsSummary::warnings; a view whose image is missing gets no maps and is left out of fusion.cfg.
 //
 // Frames and units: depth is z-depth in the sparse model's units (the workspace frame), 0 =
 // invalid. Normals are unit vectors in the camera frame (x right, y down, z forward) pointing
@@ -77,11 +76,19 @@ struct MvsOptions {
   int window_step = 2;            // sample every window_step-th pixel of the window (1 or 2)
   int num_iterations = 3;         // propagation + refinement sweeps at the coarsest scale
   int num_refine_iterations = 2;  // sweeps at each finer scale (from the upsampled result)
-  int num_geom_iterations = 2;    // sweeps of each geometric-consistency pass (0: its filter only)
+  int num_geom_iterations = 1;    // sweeps of each geometric-consistency pass (0: its filter only)
   // Geometric passes (ACMM's multi-geometric consistency): the first matches against the
   // sources' photometric maps, each later one against the latest unfiltered geometric maps,
   // which agree with each other more; only the last one filters (against the photometric maps).
-  int num_geom_passes = 1;
+  // Measured with the same number of sweeps (1 pass of 2 -> 2 passes of 1; the mvs and fusion
+  // stages again on the same workspaces), spread25 / flat25L / spread50 / curl50: hand pixels
+  // within 1 mm 0.883 -> 0.907 / 0.905 -> 0.927 / 0.847 -> 0.871 / 0.889 -> 0.908, with a depth
+  // 0.798 -> 0.786 / 0.824 -> 0.815 / 0.840 -> 0.861 / 0.755 -> 0.763, off by > 5 mm 0.98 ->
+  // 0.87 / 0.60 -> 0.46 / 1.17 -> 1.09 / 1.55 -> 1.47 %, fused points > 2 mm off 0.83 -> 0.84 /
+  // 1.00 -> 1.03 / 1.16 -> 1.29 / 0.64 -> 0.43 %. A third pass: spread25 0.912, 0.788. Matching
+  // against the first pass's maps in the filter too kept more (0.874) but worse (0.868) depths.
+  // Cost: the spread25 mvs stage 142 -> 151 s (with 1.25 px below).
+  int num_geom_passes = 2;
   int num_scales = 2;             // coarse-to-fine levels, each half the size of the next
   int num_source_views = 5;       // source views selected per reference view
   // Multi-view cost = mean of the best K source costs. A finger's side is often seen well by only
@@ -127,7 +134,18 @@ struct MvsOptions {
   double geom_consistency_max_error_px = 3;  // reprojection error is clamped here in the cost
   double filter_min_ncc = 0.1;          // a source is consistent only when its NCC is at least this
   int filter_min_consistent_views = 2;  // pixels with fewer consistent sources are zeroed
-  double filter_max_reprojection_error_px = 1;    // geometric: forward-backward error limit
+  // Geometric filter: forward-backward reprojection error limit. With two geometric passes the
+  // depths are closer to the truth, and a wider limit keeps the grazing sides that a 1 px limit
+  // lost. Measured 1 -> 1.25 px with 2 passes (the stages from mvs on again on the same
+  // workspaces), spread25 / flat25L / spread50 / curl50: hand pixels with a depth 0.786 -> 0.813 /
+  // 0.815 -> 0.835 / 0.861 -> 0.876 / 0.763 -> 0.776, within 1 mm 0.907 -> 0.896 / 0.927 -> 0.920 /
+  // 0.871 -> 0.864 / 0.908 -> 0.901, fused points > 2 mm off 0.84 -> 0.98 / 1.03 -> 1.05 / 1.29 ->
+  // 1.36 / 0.43 -> 0.54 %; mesh mean 1.31 -> 1.29 / 1.18 -> 1.21 / - / - mm. Against one pass and 1
+  // px (before): masks IoU median 0.951 -> 0.955 / 0.976 -> 0.978 / 0.954 -> 0.957 / 0.968 ->
+  // 0.970, mesh mean 1.30 -> 1.29 / 1.20 -> 1.21 / 1.19 -> 1.20 / 2.57 -> 2.61 mm, skeleton MPJPE
+  // 2.35 -> 2.38 / 3.64 -> 3.18 / 2.34 -> 2.44 / 5.63 -> 5.42 mm. 1.5 px: spread25 0.829, 0.887,
+  // 1.07 %.
+  double filter_max_reprojection_error_px = 1.25;
   double filter_max_depth_rel_diff = 0.01;        // geometric: |d_src_map - d_projected| / d limit
   double filter_min_triangulation_angle_deg = 3;  // a source counts as consistent only when the
                                                   // angle at the point reaches this (COLMAP's 3)
@@ -216,8 +234,15 @@ struct DenseScene {
 // kGeometricUnfiltered: a geometric pass's maps before its filters, which the next pass reads
 // (only with num_geom_passes > 1; not for fusion).
 enum class MapKind { kPhotometric, kGeometric, kGeometricUnfiltered };
+template <>
+struct EnumNames<MapKind> {
+  static constexpr std::array<std::pair<MapKind, const char*>, 3> kNames{
+      {{MapKind::kPhotometric, "photometric"},
+       {MapKind::kGeometric, "geometric"},
+       {MapKind::kGeometricUnfiltered, "geometric_unfiltered"}}};
+};
 // "photometric" | "geometric" | "geometric_unfiltered" (the file name infix)
-std::string MapKindName(MapKind kind);
+inline std::string MapKindName(MapKind kind) { return EnumToString(kind); }
 
 struct MvsViewResult {
   MapKind kind = MapKind::kPhotometric;
