@@ -916,7 +916,7 @@ class MvsRun {
     const bool last = pass == options_.num_geom_passes;
     if (maps && !last) {
       Emit(MapKind::kGeometricUnfiltered, v, maps->depth, maps->normal);
-      unfiltered_.Put(v, *maps);
+      unfiltered_.Put(v, std::move(*maps));  // not used after this in a pass before the last
     }
     if (last) {
       if (maps)
