@@ -232,6 +232,7 @@ int Session::Run(const StageDef& stage) {
   int exit_code = 0;
   try {
     StageResult result = stage.run(ctx);
+    SyncFileSystem(tmp);  // once for all outputs, before the manifest says they are there
     MoveOutputs(stage, tmp, root_);
     record.status = StageStatus::kDone;
     if (stage.reads_photos) manifest_.photos_listing = PhotoListing();

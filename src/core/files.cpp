@@ -17,7 +17,7 @@ void WriteFileAtomic(const std::filesystem::path& path, const std::string& bytes
 }
 
 void WriteFileAtomic(const std::filesystem::path& path,
-                     std::initializer_list<std::string_view> parts) {
+                     std::initializer_list<std::string_view> parts, FileSync sync) {
   if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
   const auto tmp = path.string() + ".tmp" + std::to_string(getpid());
   const int fd = open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -33,9 +33,20 @@ void WriteFileAtomic(const std::filesystem::path& path,
       written += static_cast<size_t>(n);
     }
   }
-  fsync(fd);
+  if (sync == FileSync::kNow) fsync(fd);
   close(fd);
   std::filesystem::rename(tmp, path);
+}
+
+void SyncFileSystem(const std::filesystem::path& path) {
+  const int fd = open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) throw Error("cannot open " + path.string() + " to flush it", std::strerror(errno));
+  const int result = syncfs(fd);
+  const int error = errno;
+  close(fd);
+  if (result != 0)
+    throw Error("cannot flush " + path.string() + " to disk", std::strerror(error),
+                "is the disk full?");
 }
 
 std::ifstream OpenBinary(const std::filesystem::path& path, std::streamoff* size) {

@@ -93,14 +93,16 @@ FloatMap ReadColmapMap(const std::filesystem::path& path) {
   return map;
 }
 
-void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map) {
+void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map, FileSync sync) {
   HR_CHECK(map.width > 0 && map.height > 0 && map.channels > 0, "empty FloatMap");
   HR_CHECK(map.data.size() == static_cast<size_t>(map.width) * map.height * map.channels,
            "FloatMap data size does not match its dimensions");
   const std::string header = std::to_string(map.width) + "&" + std::to_string(map.height) + "&" +
                              std::to_string(map.channels) + "&";
-  WriteFileAtomic(path, {header, std::string_view(reinterpret_cast<const char*>(map.data.data()),
-                                                  map.data.size() * sizeof(float))});
+  WriteFileAtomic(path,
+                  {header, std::string_view(reinterpret_cast<const char*>(map.data.data()),
+                                            map.data.size() * sizeof(float))},
+                  sync);
 }
 
 }  // namespace handrig

@@ -9,6 +9,8 @@
 #include <filesystem>
 #include <vector>
 
+#include "handrig/core/files.h"
+
 namespace handrig {
 
 struct FloatMap {
@@ -32,7 +34,10 @@ struct FloatMap {
 // size does not match the header (truncated or trailing bytes).
 FloatMap ReadColmapMap(const std::filesystem::path& path);
 
-// Writes atomically (temp file + rename). HR_CHECKs that data.size() matches the dimensions.
-void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map);
+// Writes atomically (temp file + rename), without an fsync by default: the maps are a stage's
+// outputs, which the driver syncs before it moves them in (FileSync). HR_CHECKs that data.size()
+// matches the dimensions.
+void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map,
+                    FileSync sync = FileSync::kLater);
 
 }  // namespace handrig
