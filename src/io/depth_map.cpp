@@ -57,16 +57,6 @@ FloatMap FloatMap::Filled(int width, int height, int channels, float value) {
   return map;
 }
 
-float& FloatMap::at(int row, int col, int ch) {
-  HR_CHECK(Contains(row, col, ch), "FloatMap index out of range");
-  return data[Index(row, col, ch)];
-}
-
-float FloatMap::at(int row, int col, int ch) const {
-  HR_CHECK(Contains(row, col, ch), "FloatMap index out of range");
-  return data[Index(row, col, ch)];
-}
-
 FloatMap ReadColmapMap(const std::filesystem::path& path) {
   // The header, then the values straight into the map (one buffer: a 23 MB normal map read
   // through a string first took twice the time, most of it faulting in fresh pages).

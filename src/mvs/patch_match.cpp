@@ -289,8 +289,8 @@ class PatchMatcher {
     const Eigen::Vector3f xr = src.r.transpose() * (back - src.t);
     if (xr.z() <= 0) return max_err;
     const Eigen::Vector3f p = ref_.k * (xr / xr.z());
-    const float err = std::hypot(p.x() - u, p.y() - v);
-    return std::min(err, max_err);
+    const float du = p.x() - u, dv = p.y() - v;  // not std::hypot: its overflow care is slow
+    return std::min(std::sqrt(du * du + dv * dv), max_err);
   }
 
   // Computes the costs of the current hypotheses; pixels without a depth get a random one.

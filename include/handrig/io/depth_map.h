@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <vector>
 
+#include "handrig/core/error.h"
 #include "handrig/core/files.h"
 
 namespace handrig {
@@ -26,8 +27,15 @@ struct FloatMap {
   bool Contains(int row, int col, int ch = 0) const {
     return row >= 0 && row < height && col >= 0 && col < width && ch >= 0 && ch < channels;
   }
-  float& at(int row, int col, int ch = 0);  // HR_CHECKs the bounds
-  float at(int row, int col, int ch = 0) const;
+  // HR_CHECK the bounds; inline, as the stereo's inner loops call them.
+  float& at(int row, int col, int ch = 0) {
+    HR_CHECK(Contains(row, col, ch), "FloatMap index out of range");
+    return data[Index(row, col, ch)];
+  }
+  float at(int row, int col, int ch = 0) const {
+    HR_CHECK(Contains(row, col, ch), "FloatMap index out of range");
+    return data[Index(row, col, ch)];
+  }
 };
 
 // Throws Error naming the file when it is missing, its header is malformed or absurd, or its
