@@ -83,7 +83,7 @@ FloatMap ReadColmapMap(const std::filesystem::path& path) {
   return map;
 }
 
-void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map, FileSync sync) {
+void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map) {
   HR_CHECK(map.width > 0 && map.height > 0 && map.channels > 0, "empty FloatMap");
   HR_CHECK(map.data.size() == static_cast<size_t>(map.width) * map.height * map.channels,
            "FloatMap data size does not match its dimensions");
@@ -92,7 +92,7 @@ void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map, File
   WriteFileAtomic(path,
                   {header, std::string_view(reinterpret_cast<const char*>(map.data.data()),
                                             map.data.size() * sizeof(float))},
-                  sync);
+                  FileSync::kLater);
 }
 
 }  // namespace handrig

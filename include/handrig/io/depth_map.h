@@ -10,7 +10,6 @@
 #include <vector>
 
 #include "handrig/core/error.h"
-#include "handrig/core/files.h"
 
 namespace handrig {
 
@@ -42,10 +41,9 @@ struct FloatMap {
 // size does not match the header (truncated or trailing bytes).
 FloatMap ReadColmapMap(const std::filesystem::path& path);
 
-// Writes atomically (temp file + rename), without an fsync by default: the maps are a stage's
-// outputs, which the driver syncs before it moves them in (FileSync). HR_CHECKs that data.size()
-// matches the dimensions.
-void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map,
-                    FileSync sync = FileSync::kLater);
+// Writes atomically (temp file + rename), without an fsync: the maps are a stage's outputs, which
+// the driver syncs once before it moves them in (core/files.h, FileSync::kLater). HR_CHECKs that
+// data.size() matches the dimensions.
+void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map);
 
 }  // namespace handrig
