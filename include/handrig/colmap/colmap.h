@@ -89,7 +89,18 @@ struct FusionOptions {
   int min_num_pixels = 3;          // views that must agree on a point (COLMAP default 5)
   double max_reproj_error = 2;     // px
   double max_depth_error = 0.01;   // relative
-  double max_normal_error = 10;    // degrees
+  // A pixel joins a fused point only when its normal is within this of the point's first pixel's
+  // (COLMAP's default 10). Across a textureless patch (a nail) each view's PatchMatch spans a
+  // plane between the patch's edges, a chord under the curved surface; the views' chords agree in
+  // depth within max_depth_error but not in normal. Measured 10 -> 5 (fusion and what follows
+  // again on the same maps), spread25 / flat25L / spread50 / curl50 / a noisier capture (spread,
+  // seed 3, noise 2.5 levels, JPEG 80): fused points > 2 mm off the hand 0.95 -> 0.34 / 1.09 ->
+  // 0.37 / 1.34 -> 0.52 / 0.55 -> 0.17 / 0.76 -> 0.31 %, their mean 0.27 -> 0.18 / 0.24 -> 0.16 /
+  // 0.35 -> 0.25 / 0.25 -> 0.18 / 0.28 -> 0.20 mm, with more of them near the hand (each draws on
+  // fewer pixels: 100 k -> 123 k / 88 -> 117 / 174 -> 250 / 116 -> 171 / 115 -> 130); mesh mean
+  // 1.32 -> 1.29 / 1.21 -> 1.19 / 1.21 -> 1.16 / 2.59 -> 2.29 / 1.32 -> 1.33 mm, skeleton MPJPE
+  // 2.33 -> 2.39 / 3.13 -> 3.12 / 2.52 -> 2.32 / 5.59 -> 5.75 / 2.37 -> 2.33 mm. 7: flat25L 0.67 %.
+  double max_normal_error = 5;  // degrees
 
   void Describe(Fields& f);
   void Check() const;
