@@ -41,9 +41,10 @@ struct FloatMap {
 // size does not match the header (truncated or trailing bytes).
 FloatMap ReadColmapMap(const std::filesystem::path& path);
 
-// Writes atomically (temp file + rename), without an fsync: the maps are a stage's outputs, which
-// the driver syncs once before it moves them in (core/files.h, FileSync::kLater). HR_CHECKs that
-// data.size() matches the dimensions.
+// Writes atomically (temp file + rename), without an fsync: in the pipeline the maps are a stage's
+// outputs, which the driver syncs once before it moves them in (core/files.h, FileSync::kLater);
+// synth's GT depth maps are not synced, like its photos (a capture can be rendered again).
+// HR_CHECKs that data.size() matches the dimensions.
 void WriteColmapMap(const std::filesystem::path& path, const FloatMap& map);
 
 }  // namespace handrig
