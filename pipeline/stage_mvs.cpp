@@ -67,13 +67,18 @@ StageResult RunMvsStage(StageContext& ctx) {
       FilterFreeSpaceViolations(scene, options, final_kind, reload, on_view);
   WriteStereoConfigs(stereo, summary);
 
-  long valid = 0, roi_pixels = 0;
+  long valid = 0, roi_pixels = 0, hypotheses = 0;
   int with_depth = 0;
+  double coarse = 0, fine = 0, photometric_filter = 0, geometric = 0, geometric_filter = 0;
   for (const MvsViewStats& v : summary.views) {
     const int n = options.geom_consistency ? v.valid_geometric : v.valid_photometric;
     valid += n;
     roi_pixels += v.roi_pixels;
     with_depth += n > 0;
+    coarse += v.seconds_coarse, fine += v.seconds_fine;
+    photometric_filter += v.seconds_photometric_filter;
+    geometric += v.seconds_geometric, geometric_filter += v.seconds_geometric_filter;
+    hypotheses += v.hypotheses_scored;
   }
   if (with_depth == 0)
     throw Error("mvs found no depth in any view", "no pixel was consistent across source views",
@@ -93,6 +98,14 @@ StageResult RunMvsStage(StageContext& ctx) {
                     {"fusion_input_type", summary.fusion_input_type},
                     {"seconds_per_view", per_view},
                     {"image_loads", summary.image_loads},
+                    {"hypotheses_scored", hypotheses},
+                    {"seconds_by_step",
+                     {{"coarse", coarse},
+                      {"fine", fine},
+                      {"photometric_filter", photometric_filter},
+                      {"geometric", geometric},
+                      {"geometric_filter", geometric_filter},
+                      {"free_space_filter", free_space.seconds}}},
                     {"warnings", summary.warnings}};
   result.line = fmt::format(
       "{} of {} views with depth, {:.1f} M valid pixels ({:.2f} M behind surfaces that other "

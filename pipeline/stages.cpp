@@ -60,7 +60,7 @@ const StageTable& PipelineStages() {
        {"undistort"},
        {"keypoints/2d.json", "keypoints/overlays"},
        RunKeypoints2dStage},
-      {"mvs", 6, {"undistort", "keypoints2d"}, {"dense/stereo"}, RunMvsStage},
+      {"mvs", 7, {"undistort", "keypoints2d"}, {"dense/stereo"}, RunMvsStage},
       {"fusion",
        2,
        {"undistort", "mvs"},

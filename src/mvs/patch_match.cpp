@@ -555,6 +555,28 @@ PixelBox ViewRoi(const SparseModel& sparse, const DenseView& view, const MvsOpti
   return ComputeHandRoi(sparse, view.image_id, options.roi_margin);
 }
 
+// The smallest box holding both (an empty one is ignored).
+PixelBox Union(const PixelBox& a, const PixelBox& b) {
+  if (a.empty()) return b;
+  if (b.empty()) return a;
+  return {std::min(a.x0, b.x0), std::min(a.y0, b.y0), std::max(a.x1, b.x1), std::max(a.y1, b.y1)};
+}
+
+// The box whose sparse points give a view's depth range (roi = hand): its ROI and the box of the
+// hand points (`hand_points`, widened by roi_margin) together. Where the view's own hand box
+// misses part of the hand (a curled hand, which the 2D detector reads poorly from some sides),
+// the points in the box alone can leave the far fingers outside the range, and then no sweep
+// finds their depth. A wider range costs nothing per pixel, unlike a larger ROI. Measured on the
+// curled hand (50 views; the mvs and fusion stages again on the same workspace): hand pixels with
+// a depth 0.774 -> 0.829, within 1 mm 0.900 -> 0.908, off by > 5 mm 1.57 -> 1.44 %. Processing
+// the union box as the ROI too gave 0.847 but 30 % more pixels.
+PixelBox DepthRangeBox(const SparseModel& sparse, const DenseView& view, const MvsOptions& options,
+                       const std::vector<uint64_t>& hand_points, const PixelBox& roi) {
+  const Camera& camera = sparse.cameras.at(sparse.images.at(view.image_id).camera_id);
+  const PixelBox from_points = HandBoxFromPoints(sparse, view.image_id, hand_points);
+  return from_points.empty() ? roi : Union(roi, Widened(from_points, options.roi_margin, camera));
+}
+
 // The edge and speckle filters of the options (on photometric and geometric maps).
 void FilterEdgesAndSpeckles(const MvsOptions& options, FloatMap* depth, FloatMap* normal) {
   RemoveOcclusionRims({options.filter_edge_far_radius_px, options.filter_edge_near_radius_px,
@@ -761,8 +783,9 @@ class MvsRun {
     const PixelBox view_roi = ViewRoi(scene_.sparse, view, options_, hand_points_);
     const bool whole = view_roi.x0 == 0 && view_roi.y0 == 0 && view_roi.x1 == camera.width &&
                        view_roi.y1 == camera.height;
-    st.range = ComputeDepthRange(scene_.sparse, view.image_id, options_.depth_range_margin,
-                                 whole ? PixelBox{} : view_roi);
+    st.range = ComputeDepthRange(
+        scene_.sparse, view.image_id, options_.depth_range_margin,
+        whole ? PixelBox{} : DepthRangeBox(scene_.sparse, view, options_, hand_points_, view_roi));
     stats.depth_min = st.range.min;
     stats.depth_max = st.range.max;
     const Level& l0 = ref.levels[0];

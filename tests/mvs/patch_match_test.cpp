@@ -342,6 +342,38 @@ TEST(PatchMatch, ViewRoiFromTheHandBoxLimitsTheProcessedRegion) {
   EXPECT_EQ(full.views[1].roi_pixels, 160 * 120);
 }
 
+// A plane slanted away across the image; view 1's own box holds its left third, views 0 and 2
+// have boxes over the whole image. View 1 processes its own box alone either way, but its depth
+// range also takes in the hand points the other views' boxes give, which reach the far side.
+TEST(PatchMatch, TheDepthRangeTakesInTheHandPointsBeyondTheViewsOwnBox) {
+  test::Surface plane;
+  plane.normal = Eigen::Vector3d(0.6, 0, -1).normalized();
+  auto s = test::MakeScene(plane, 3, 10);
+  s.scene.views[1].roi = cv::Rect(0, 0, 50, 120);  // of 160 x 120
+  MvsOptions o = TestOptions();
+  o.roi = MvsRoi::kHand;
+  o.roi_margin = 0.1;
+  o.depth_range_margin = 0.02;
+  const MvsViewStats alone = RunMvs(s.scene, o, {}).views[1];
+  s.scene.views[0].roi = s.scene.views[2].roi = cv::Rect(0, 0, 160, 120);
+  const MvsViewStats with_points = RunMvs(s.scene, o, {}).views[1];
+  std::vector<float> gt;
+  for (float d : s.gt_depth[1].data)
+    if (d > 0) gt.push_back(d);
+  std::sort(gt.begin(), gt.end());
+  const double near = gt[gt.size() / 10], middle = gt[gt.size() / 2], far = gt[gt.size() * 9 / 10];
+  std::printf(
+      "depth range: own box %.3f..%.3f, with the hand points %.3f..%.3f; truth p10 %.3f p50 %.3f "
+      "p90 %.3f\n",
+      alone.depth_min, alone.depth_max, with_points.depth_min, with_points.depth_max, near, middle,
+      far);
+  EXPECT_EQ(with_points.roi_pixels, alone.roi_pixels);  // [0, 55) x [0, 120)
+  EXPECT_EQ(alone.roi_pixels, 55 * 120);
+  EXPECT_LT(alone.depth_max, middle);  // the own box holds the near side
+  EXPECT_LE(with_points.depth_min, near);
+  EXPECT_GE(with_points.depth_max, far);
+}
+
 // Images loaded on demand and photometric and unfiltered geometric maps read back through the
 // loader, with the smallest cache (the reference and its sources): the same maps as with
 // everything in memory, and every view's maps reloaded for the geometric passes.

@@ -35,10 +35,11 @@
 // (geometry/camera.h), scaled down with the image when it exceeds max_image_size.
 //
 // Region of interest: with options.roi = hand, only DenseView::roi (widened by roi_margin) is
-// processed, and the depth range comes from the sparse points projecting into it; pixels outside
-// get depth 0. Fill DenseView::roi from the 2D hand boxes (undistorted pixels of the full-size
-// image); a view without a box gets the box of the sparse points seen inside the boxes of two
-// other views (HandPointsFromBoxes, HandBoxFromPoints), else ComputeHandRoi.
+// processed, and the depth range comes from the sparse points projecting into it or into the box
+// of the hand points (HandPointsFromBoxes); pixels outside get depth 0. Fill DenseView::roi from
+// the 2D hand boxes (undistorted pixels of the full-size image); a view without a box gets the box
+// of the sparse points seen inside the boxes of two other views (HandPointsFromBoxes,
+// HandBoxFromPoints), else ComputeHandRoi.
 //
 // Speed: the window sampling runs in an AVX2 + FMA kernel when the CPU has them (runtime check,
 // scalar fallback), parallel over the rows of each checkerboard colour (core/threads.h).
