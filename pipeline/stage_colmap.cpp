@@ -7,6 +7,7 @@
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/core/log.h"
+#include "handrig/core/median.h"
 #include "handrig/core/progress.h"
 #include "handrig/core/threads.h"
 #include "handrig/io/colmap_model.h"
@@ -51,12 +52,6 @@ double FocalChangeFromPrior(const SparseModel& model, const std::vector<CameraPr
     worst = std::max(worst, std::abs(it->second.params[0] / prior.focal_px - 1));
   }
   return worst;
-}
-
-int Median(std::vector<int> values) {
-  if (values.empty()) return 0;
-  std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-  return values[values.size() / 2];
 }
 
 // Exact SIFT matches (sfm/feature_matching.h) of the pairs that COLMAP's exhaustive or sequential
@@ -116,7 +111,7 @@ StageResult RunFeaturesStage(StageContext& ctx) {
   if (!weak.empty())
     spdlog::warn("features: {} photos have fewer than 300 features (blurred or textureless?): {}",
                  weak.size(), fmt::join(weak, ", "));
-  const int median = Median(counts);
+  const int median = UpperMedian(counts, 0);
   const int lowest = counts.empty() ? 0 : *std::min_element(counts.begin(), counts.end());
   StageResult result;
   result.summary = {{"images", stats.images},

@@ -4,24 +4,22 @@
 
 #include <algorithm>
 #include <cstring>
+#include <limits>
 #include <opencv2/imgproc.hpp>
 
+#include "cast_region.h"
 #include "handrig/core/error.h"
 #include "handrig/core/files.h"
 #include "handrig/eval/image_metrics.h"
-#include "cast_region.h"
+#include "handrig/eval/stats.h"
 
 namespace handrig {
 
 namespace {
 
-using eval_internal::CastRegion;
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-double Median(std::vector<double> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
+using eval_internal::CastRegion;
 
 nlohmann::json Aggregate(const std::vector<const ViewTextureScore*>& scores) {
   std::vector<double> psnr;
@@ -33,7 +31,7 @@ nlohmann::json Aggregate(const std::vector<const ViewTextureScore*>& scores) {
   }
   const double n = std::max<size_t>(1, scores.size());
   return {{"views", scores.size()},
-          {"psnr_db_median", Median(psnr)},
+          {"psnr_db_median", psnr.empty() ? kNaN : Percentile(psnr, 0.5)},
           {"psnr_db_min", psnr.empty() ? 0.0 : *std::min_element(psnr.begin(), psnr.end())},
           {"ssim_mean", ssim / n},
           {"coverage_mean", coverage / n}};

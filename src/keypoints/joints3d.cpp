@@ -12,6 +12,7 @@
 
 #include "handrig/core/error.h"
 #include "handrig/core/log.h"
+#include "handrig/core/median.h"
 #include "handrig/geometry/hand_proportions.h"
 
 namespace handrig {
@@ -122,6 +123,8 @@ double SampleDepth(const FloatMap& depth, const Camera& camera, const Eigen::Vec
 }
 
 namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 constexpr double kDegree = M_PI / 180;
 
@@ -366,7 +369,7 @@ class Reconstruction {
         std::count_if(errors.begin(), errors.end(), [&](double e) { return e > far; });
     if (far_off > options_.max_view_outlier_fraction * errors.size())
       return std::numeric_limits<double>::infinity();
-    return Median(errors);
+    return UpperMedian(errors, kNaN);
   }
 
   int CountChosen() const {
@@ -415,7 +418,7 @@ class Reconstruction {
       }
       joint.reprojection_rms_px = std::sqrt(squared / inliers.size());
       joint.confidence = confidence / joint.num_observations;
-      joint.skin_offset = Median(offsets);
+      joint.skin_offset = UpperMedian(offsets, kNaN);
     }
   }
 
@@ -430,12 +433,6 @@ class Reconstruction {
     return (CameraRayFromImage(view.camera, pixel) * depth).norm();
   }
 
-  static double Median(std::vector<double> values) {
-    if (values.empty()) return std::numeric_limits<double>::quiet_NaN();
-    std::nth_element(values.begin(), values.begin() + values.size() / 2, values.end());
-    return values[values.size() / 2];
-  }
-
   // The typical skin-to-centre offset of joint `j`: the median over the triangulated joints at
   // the same place along the other fingers (tips are thinner than knuckles), else over all.
   double InsetFor(int j) const {
@@ -447,7 +444,7 @@ class Reconstruction {
       all.push_back(other.skin_offset);
       if (place(k) == place(j)) same_place.push_back(other.skin_offset);
     }
-    const double inset = Median(same_place.empty() ? all : same_place);
+    const double inset = UpperMedian(same_place.empty() ? all : same_place, kNaN);
     return std::isfinite(inset) ? std::max(0.0, inset) : 0;
   }
 

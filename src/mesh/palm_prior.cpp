@@ -7,6 +7,7 @@
 
 #include "handrig/core/error.h"
 #include "handrig/core/hand_joints.h"
+#include "handrig/core/median.h"
 #include "handrig/geometry/segment_distance.h"
 
 namespace handrig::mesh_internal {
@@ -39,11 +40,6 @@ bool InPolygon(const Eigen::Vector2d& p, const std::vector<Eigen::Vector2d>& pol
       inside = !inside;
   }
   return inside;
-}
-
-double Median(std::vector<float>* v) {
-  std::nth_element(v->begin(), v->begin() + v->size() / 2, v->end());
-  return (*v)[v->size() / 2];
 }
 
 // The digits' outer bones: thumb MCP-IP, IP-TIP; fingers PIP-DIP, DIP-TIP.
@@ -148,8 +144,8 @@ PalmPrior::PalmPrior(const std::vector<std::optional<Eigen::Vector3d>>& joints,
                             *std::min_element(bottoms.begin(), bottoms.end());
       if (extent >= thickness) continue;
       Anchor& a = anchors_[size_t(j) * nx_ + i];
-      a.top = static_cast<float>(Median(&tops));
-      a.bottom = static_cast<float>(Median(&bottoms));
+      a.top = UpperMedian(tops, 0.0f);
+      a.bottom = UpperMedian(bottoms, 0.0f);
       a.thickness = static_cast<float>(thickness);
       a.valid = true;
       ++anchored_cells_;

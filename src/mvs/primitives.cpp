@@ -8,6 +8,7 @@
 #include <unordered_map>
 
 #include "handrig/core/error.h"
+#include "handrig/core/median.h"
 #include "handrig/core/threads.h"
 #include "handrig/mvs/patch_match.h"
 
@@ -67,13 +68,6 @@ Rigid3d CamFromWorld(const Image& image) {
 }
 
 namespace {
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  auto mid = v.begin() + v.size() / 2;
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
 
 double Percentile(std::vector<double>& v, double q) {
   const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * (v.size() - 1) + 0.5));
@@ -147,7 +141,7 @@ std::vector<SourceView> SelectSourceViews(const SparseModel& model, uint32_t ref
   std::vector<SourceView> views(candidate_ids.size());
   std::vector<bool> open(candidate_ids.size());
   for (size_t c = 0; c < candidate_ids.size(); ++c) {
-    views[c] = {candidate_ids[c], static_cast<int>(angles[c].size()), Median(angles[c])};
+    views[c] = {candidate_ids[c], static_cast<int>(angles[c].size()), UpperMedian(angles[c], 0.0)};
     open[c] = views[c].median_angle_deg >= selection.min_angle_deg &&
               views[c].median_angle_deg <= selection.max_angle_deg &&
               (!usable || usable(candidate_ids[c]));
@@ -224,7 +218,7 @@ PixelBox ComputeHandRoi(const SparseModel& model, uint32_t image_id, double marg
   if (xs.size() < 30) return whole;
   std::vector<double> z;
   for (const auto& x : xs) z.push_back(x.z());
-  const double z_med = Median(z);
+  const double z_med = UpperMedian(z, 0.0);
   // The support (table) is the dominant plane: RANSAC with a deterministic sampler.
   const double tol = 0.01 * z_med;
   uint64_t state = 12345;

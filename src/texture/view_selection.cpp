@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "handrig/core/error.h"
+#include "handrig/core/median.h"
 #include "handrig/core/progress.h"
 #include "handrig/core/threads.h"
 #include "handrig/geometry/raycast.h"
@@ -246,12 +247,6 @@ Candidates CollectCandidates(const TriangleMesh& mesh, const std::vector<Texture
 
 namespace {
 
-float Median(std::vector<float> values) {
-  const size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  return values[mid];
-}
-
 }  // namespace
 
 int PreferInteriorViews(Candidates* candidates) {
@@ -274,11 +269,11 @@ int RejectOutliers(const TextureOptions& options, Candidates* candidates) {
     for (int ch = 0; ch < 3; ++ch) {
       std::vector<float> values;
       for (const FaceCandidate& c : cands) values.push_back(c.colour[ch]);
-      median[ch] = Median(values);
+      median[ch] = UpperMedian(values, 0.0f);
     }
     std::vector<float> distance;
     for (const FaceCandidate& c : cands) distance.push_back(cv::norm(c.colour - median) / 255.0f);
-    const float mad = 1.4826f * Median(distance);
+    const float mad = 1.4826f * UpperMedian(distance, 0.0f);
     const float limit = std::max(static_cast<float>(options.outlier_min_distance),
                                  static_cast<float>(options.outlier_mad_factor) * mad);
     std::vector<FaceCandidate> kept;
@@ -395,7 +390,7 @@ LabellingEnergy MakeEnergy(const TriangleMesh& mesh, const std::vector<TextureVi
     for (const FaceCandidate& c : candidates[f]) best[f] = std::max(best[f], c.quality);
     if (!candidates[f].empty()) seen_best.push_back(best[f]);
   }
-  const float reference = seen_best.empty() ? 1.0f : std::max(1e-6f, Median(seen_best));
+  const float reference = seen_best.empty() ? 1.0f : std::max(1e-6f, UpperMedian(seen_best, 1.0f));
   energy.data.resize(nf);
   for (size_t f = 0; f < nf; ++f)
     for (const FaceCandidate& c : candidates[f])
