@@ -4,6 +4,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <map>
@@ -257,14 +258,17 @@ struct HandBound {
       const double u =
           tube && !near_tube_sample ? tube->SignedDistance(p) : mesh_internal::kNotCarved;
       const double m = palm && !near_sample ? palm->SignedDistance(p) : mesh_internal::kNotCarved;
-      const double carve = std::max({h, f, u, m});
+      // The deepest carving term names the carve; on a tie the first listed.
+      const std::array<std::pair<double, BoundTerm>, 4> carving = {{{m, BoundTerm::kPalm},
+                                                                    {u, BoundTerm::kTube},
+                                                                    {f, BoundTerm::kFreeSpace},
+                                                                    {h, BoundTerm::kMask}}};
+      const auto& [carve, by] =
+          *std::max_element(carving.begin(), carving.end(),
+                            [](const auto& a, const auto& b) { return a.first < b.first; });
       if (carve > d) {
         d = carve;
-        if (d > 0)
-          t = m >= std::max({h, f, u}) ? BoundTerm::kPalm
-              : u >= std::max(h, f)    ? BoundTerm::kTube
-              : f >= h                 ? BoundTerm::kFreeSpace
-                                       : BoundTerm::kMask;
+        if (d > 0) t = by;
       }
     }
     if (term) *term = t;
