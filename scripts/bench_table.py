@@ -29,6 +29,7 @@ METRICS = [
     ("mesh", "topology.watertight", "watertight", "{}"),
     ("mesh", "topology.genus", "genus", "{}"),
     ("mesh", "finger_separation.min_separated", "fingers apart", "{:.0%}"),
+    ("mesh", "finger_separation.min_separated_wide", "apart (gaps ≥2mm)", "{:.0%}"),
     ("masks", "iou_median", "mask IoU", "{:.2f}"),
     ("keypoints2d", "detected_fraction", "2D detected", "{:.0%}"),
     ("keypoints2d", "median_error_fraction", "2D err", "{:.1%}"),

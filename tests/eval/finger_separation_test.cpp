@@ -60,6 +60,33 @@ TEST(FingerSeparation, WebbedFingersAreNotAndPartlyWebbedArePartly) {
   EXPECT_EQ(ToJson(s)["pairs"][1]["digits"][0], "index");
 }
 
+TEST(FingerSeparation, NarrowGapsAreLeftOutOfTheWideGapFigureOnly) {
+  // Index and middle 1 mm apart (each box 1.5 mm wider toward the other), the others 4 mm.
+  const TriangleMesh index = Box({kPitch - kHalfWidth, 0, -kHalfWidth},
+                                 {kPitch + kHalfWidth + 0.0015, kLength, kHalfWidth});
+  const TriangleMesh middle = Box({2 * kPitch - kHalfWidth - 0.0015, 0, -kHalfWidth},
+                                  {2 * kPitch + kHalfWidth, kLength, kHalfWidth});
+  const TriangleMesh gt = Merged({DigitBox(0, 0), index, middle, DigitBox(3, 3), DigitBox(4, 4)});
+  // The reconstruction joins index and middle along their whole length, and middle and ring
+  // over the proximal half.
+  const TriangleMesh rec = Merged(
+      {DigitBox(0, 0), DigitBox(1, 2), DigitBox(2, 3, 0.04), DigitBox(3, 3), DigitBox(4, 4)});
+  // Off the boxes' mid-plane: a ray along a box face's diagonal may slip between its triangles.
+  std::array<Eigen::Vector3d, kNumHandJoints> joints = Joints();
+  for (Eigen::Vector3d& j : joints) j.z() += 0.0003;
+  const FingerSeparation s = CompareFingerSeparation(rec, gt, joints, 20);
+  EXPECT_EQ(s.gap_samples[1], 20);
+  EXPECT_EQ(s.wide_gap_samples[1], 0);
+  EXPECT_DOUBLE_EQ(s.separated[1], 0.0);
+  EXPECT_TRUE(std::isnan(s.separated_wide[1]));
+  for (int pair : {0, 2, 3}) EXPECT_EQ(s.wide_gap_samples[pair], 20) << pair;
+  EXPECT_NEAR(s.separated_wide[2], 0.5, 0.05 + 1e-9);
+  EXPECT_DOUBLE_EQ(s.min_separated, 0.0);
+  EXPECT_NEAR(s.min_separated_wide, 0.5, 0.05 + 1e-9);
+  EXPECT_TRUE(ToJson(s)["pairs"][1]["separated_wide"].is_null());
+  EXPECT_DOUBLE_EQ(ToJson(s)["min_gap_width"].get<double>(), 0.002);
+}
+
 TEST(FingerSeparation, NoGapInTheGroundTruthIsUnknownNotPerfect) {
   const TriangleMesh gt =
       Box({-kHalfWidth, 0, -kHalfWidth}, {4 * kPitch + kHalfWidth, kLength, kHalfWidth});
@@ -67,6 +94,7 @@ TEST(FingerSeparation, NoGapInTheGroundTruthIsUnknownNotPerfect) {
   EXPECT_EQ(s.gap_samples[1], 0);
   EXPECT_TRUE(std::isnan(s.separated[1]));
   EXPECT_TRUE(ToJson(s)["min_separated"].is_null());
+  EXPECT_TRUE(ToJson(s)["min_separated_wide"].is_null());
 }
 
 }  // namespace

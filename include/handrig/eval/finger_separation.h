@@ -10,6 +10,12 @@
 // seen. Inside: the first hit of at least 4 of 6 rays (about the axis directions) is a back face,
 // so a mesh with small holes still gives an answer.
 //
+// Also reported, beside that criterion: the same fraction over the wide gaps only, where the GT
+// gap is at least min_gap_width across (the two GT surfaces along the line between the axis
+// points). Fingers lying side by side leave gaps of 0.3-1.4 mm half-width (flat25L), narrower than
+// the mesher's sample spacing (1 mm) and grid (0.7 mm): separation there tells the photos' limit,
+// the wide gaps tell whether the mesher bridges what the cameras could resolve.
+//
 // Frames and units: meshes and joints in the same frame (the GT's, metres).
 #include <Eigen/Core>
 #include <array>
@@ -28,14 +34,21 @@ struct FingerSeparation {
   std::array<double, kNumDigitPairs> separated{};
   std::array<double, kNumDigits> finger_separated{};  // per digit: the least of its pairs
   double min_separated = 0;                           // over the pairs with gap samples
+  // The same over the gap samples where the GT gap is at least min_gap_width wide.
+  std::array<int, kNumDigitPairs> wide_gap_samples{};
+  std::array<double, kNumDigitPairs> separated_wide{};
+  double min_separated_wide = 0;
+  double min_gap_width = 0;
 };
 
+// min_gap_width in the meshes' unit (2 mm for metres).
 FingerSeparation CompareFingerSeparation(const TriangleMesh& rec, const TriangleMesh& gt,
                                          const std::array<Eigen::Vector3d, kNumHandJoints>& joints,
-                                         int num_samples = 50);
+                                         int num_samples = 50, double min_gap_width = 0.002);
 
-// Keys: pairs [{digits: [a, b], gap_samples, separated}], finger_separated (5 numbers, thumb
-// first; null where unknown), min_separated.
+// Keys: pairs [{digits: [a, b], gap_samples, separated, wide_gap_samples, separated_wide}],
+// finger_separated (5 numbers, thumb first; null where unknown), min_separated,
+// min_separated_wide, min_gap_width.
 nlohmann::json ToJson(const FingerSeparation& separation);
 
 }  // namespace handrig
