@@ -77,7 +77,7 @@ const StageTable& PipelineStages() {
        {"segment"},
        RunSegmentStage},
       {"mesh", 4, {"undistort", "mvs", "keypoints3d", "segment"}, {"mesh"}, RunMeshStage},
-      {"skeleton", 8, {"mesh", "keypoints3d"}, {"rig/skeleton.json"}, RunSkeletonStage},
+      {"skeleton", 9, {"mesh", "keypoints3d"}, {"rig/skeleton.json"}, RunSkeletonStage},
       {"skin", 1, {"mesh", "skeleton"}, {"rig/weights.bin"}, RunSkinStage},
       {"texture", 1, {"mesh", "undistort", "segment"}, {"texture"}, RunTextureStage},
       {"export",

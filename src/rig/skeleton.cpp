@@ -414,6 +414,29 @@ HandAxes ComputeHandAxes(const Skeleton& s) {
   return a;
 }
 
+// A finger flexed this far at its PIP and DIP together (an open hand: 10-30 degrees, a relaxed
+// one up to ~60) turns its pad and tip toward the palm or the table, away from photos taken from
+// above.
+constexpr double kCurledFingerDeg = 75;
+
+// The warning for fingers curled past kCurledFingerDeg in the rest pose (frames computed), or "".
+std::string CurledFingersWarning(const Skeleton& s) {
+  std::string curled;
+  for (int digit = 1; digit < kNumRigDigits; ++digit) {
+    const double bend =
+        RestFlexionDeg(s, RigDigitJoint(digit, 2)) + RestFlexionDeg(s, RigDigitJoint(digit, 3));
+    if (bend > kCurledFingerDeg)
+      curled +=
+          fmt::format("{}{} {:.0f} deg", curled.empty() ? "" : ", ", kDigitNames[digit], bend);
+  }
+  if (curled.empty()) return "";
+  return fmt::format(
+      "curled fingers ({}, flexion at the PIP and DIP together): the photos see little of a curled "
+      "finger's underside and tip, so the mesh and the joints there are guesses; for the most "
+      "accurate rig, photograph the hand open and flat on the table",
+      curled);
+}
+
 // Columns x, y, z with y = bone direction and z the given dorsal reference made perpendicular.
 Eigen::Matrix3d FrameFrom(const Eigen::Vector3d& y, const Eigen::Vector3d& dorsal_hint,
                           const Eigen::Vector3d& fallback_dorsal) {
@@ -689,6 +712,8 @@ Skeleton BuildRigSkeleton(const HandJoints3d& joints, const TriangleMesh& mesh,
   for (int j = RigDigitJoint(2, 4); j != kRigWrist; j = RigJointParent(j))
     s.hand_length += (s.position[j] - s.position[RigJointParent(j)]).norm();
   ComputeJointFrames(&s);
+  if (const std::string curled = CurledFingersWarning(s); !curled.empty())
+    warnings.push_back(curled);
 
   // Plausibility: bones inside the mesh, bone proportions.
   double worst_outside = 0;

@@ -90,7 +90,7 @@ struct Skeleton {
   std::array<double, kNumRigJoints> confidence{};       // of the detection; metacarpals: wrist's
   std::array<RigJointSource, kNumRigJoints> source{};
   std::array<JointLimits, kNumRigJoints> limits{};
-  std::vector<std::string> warnings;  // plausibility problems, fallbacks
+  std::vector<std::string> warnings;  // plausibility problems, fallbacks, curled fingers
 };
 
 // How finger PIP and DIP joints are centred in the mesh.
