@@ -145,6 +145,42 @@ TEST(PalmPrior, LeavesFoldedFingersAndThickSeenPartsAlone) {
   EXPECT_EQ(thick.SignedDistance({0, 0.05, kTop - 0.05}), kNotCarved);
 }
 
+TEST(PalmPrior, TheBoundIsBilinearBetweenCells) {
+  // A palm whose seen top rises 1 mm per 10 mm toward the fingers (z = 70 mm at y = 45 mm), its
+  // wrist -> middle MCP along +y, so the height map's cells are aligned with the samples' grid.
+  // Below it the bound's depth, top - T - z, is linear in y inside the polygon: the anchors' tops
+  // are (the 5 x 5 medians of a ramp are the centre cell's), and so is T, from 1.5 x at the wrist
+  // to 1 x at the MCPs. A bound taken from the nearest cell alone would step by 0.2 mm a cell.
+  std::vector<std::optional<Eigen::Vector3d>> joints(kNumHandJoints);
+  const double z = 0.055;
+  joints[kWristJoint] = Eigen::Vector3d(0, 0, z);
+  const double x[4] = {-0.028, 0, 0.010, 0.028}, y[4] = {0.085, 0.088, 0.086, 0.080};
+  for (int f = 0; f < 4; ++f)
+    for (int k = 0; k < 4; ++k)
+      joints[DigitJoint(f + 1, k)] = Eigen::Vector3d(x[f], y[f] + 0.03 * k, z);
+  for (int k = 0; k < 4; ++k)
+    joints[DigitJoint(0, k)] = Eigen::Vector3d(-0.045 - 0.01 * k, 0.02 + 0.025 * k, z);
+  constexpr double kSlope = 0.1;
+  auto ramp = [](double y) { return kTop + kSlope * (y - 0.045); };
+  std::vector<Eigen::Vector3d> samples;
+  for (int i = 0; i <= 280; ++i)
+    for (int j = 0; j <= 360; ++j) {
+      const double sx = -0.035 + 0.00025 * i, sy = 0.00025 * j;
+      samples.push_back({sx, sy, ramp(sy)});
+    }
+  const PalmPrior palm(joints, samples, Params());
+  ASSERT_TRUE(palm.used()) << palm.skipped();
+  const double reach = (y[0] + y[1] + y[2] + y[3]) / 4;
+  const double expected_slope = kSlope + 0.5 * palm.thickness() / reach;  // d(top - T)/dy
+  auto bound = [&](double y) { return palm.SignedDistance({0, y, 0.010}); };
+  const double step = 0.0001;
+  for (double y = 0.030; y <= 0.060; y += step) {
+    ASSERT_GT(bound(y), 0) << y;
+    EXPECT_NEAR(bound(y + step) - 2 * bound(y) + bound(y - step), 0, 2e-7) << y;
+  }
+  EXPECT_NEAR((bound(0.060) - bound(0.030)) / 0.030, expected_slope, 0.01 * expected_slope);
+}
+
 TEST(PalmPrior, IsSkippedWithoutThePalmJoints) {
   auto joints = PalmJoints();
   joints[DigitJoint(4, 0)].reset();
