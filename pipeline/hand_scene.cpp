@@ -21,11 +21,10 @@ GltfScene MakeHandScene(const Skeleton& world_skeleton, const TriangleMesh& worl
   scene.generator = "handrig " HANDRIG_VERSION;
   nlohmann::json confidence;
   for (int j = 0; j < kNumRigJoints; ++j) confidence[RigJointName(j)] = s.confidence[j];
-  scene.extras = {{"handrig_version", HANDRIG_VERSION},
-                  {"config_fingerprint", info.config_fingerprint},
-                  {"scale_source", info.scale_source},
-                  {"hand_length_m", s.hand_length},
-                  {"joint_confidence", confidence}};
+  scene.extras = {
+      {"handrig_version", HANDRIG_VERSION}, {"config_fingerprint", info.config_fingerprint},
+      {"scale_source", info.scale_source},  {"hand_length_m", s.hand_length},
+      {"joint_confidence", confidence},     {"rig_warnings", s.warnings}};
   scene.mesh.positions = m.vertices;
   scene.mesh.normals = m.normals;
   scene.mesh.colors = m.colors;

@@ -1,8 +1,11 @@
 #pragma once
 // The exported hand as plain glTF data: the rig and mesh moved into the glTF frame (DESIGN.md:
 // metres, Y up, wrist at the origin, fingers +Y, palm toward +Z), the skin, the joint nodes with
-// their confidence and limits, and the `fist` and `spread` animations. Used by the export stage
-// and by the tests that feed Blender and the glTF-Validator.
+// their confidence and limits, and the `fist` and `spread` animations. The asset's extras:
+// handrig_version, config_fingerprint, scale_source, hand_length_m, joint_confidence and
+// rig_warnings (the skeleton's: fallbacks, joints kept where detected, curled fingers), so that
+// whoever opens only the glb learns what is guessed. Used by the export stage and by the tests
+// that feed Blender and the glTF-Validator.
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>

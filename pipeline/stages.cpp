@@ -81,7 +81,7 @@ const StageTable& PipelineStages() {
       {"skin", 1, {"mesh", "skeleton"}, {"rig/weights.bin"}, RunSkinStage},
       {"texture", 1, {"mesh", "undistort", "segment"}, {"texture"}, RunTextureStage},
       {"export",
-       3,
+       4,
        {"keypoints3d", "mesh", "skeleton", "skin", "texture"},
        {"out"},
        RunExportStage},

@@ -303,11 +303,16 @@ TEST(RigSynth, KeepsCurledGroundTruthJointsInPlace) {
     for (const std::string &w : s.warnings) std::printf("  warning: %s\n", w.c_str());
     EXPECT_LT(mean, 0.002) << EnumToString(pose);
     EXPECT_LT(worst, 0.005) << EnumToString(pose);
-    // The user is told why a curled capture rigs less well and what to do.
-    EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), [](const std::string &w) {
+    // The user is told why a curled capture rigs less well and what to do, in the log and in the
+    // glb.
+    const auto curled = [](const std::string &w) {
       return w.rfind("curled fingers (index", 0) == 0 && w.find("pinky") != std::string::npos &&
              w.find("photograph the hand open and flat") != std::string::npos;
-    })) << EnumToString(pose);
+    };
+    EXPECT_TRUE(std::any_of(s.warnings.begin(), s.warnings.end(), curled)) << EnumToString(pose);
+    const GltfScene scene = MakeHandScene(s, hand.mesh, ComputeSkinWeights(hand.mesh, s, {}), {});
+    const auto glb_warnings = scene.extras.at("rig_warnings").get<std::vector<std::string>>();
+    EXPECT_EQ(glb_warnings, s.warnings) << EnumToString(pose);
   }
 }
 
