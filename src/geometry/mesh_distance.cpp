@@ -5,19 +5,13 @@
 
 #include "handrig/core/error.h"
 #include "handrig/core/threads.h"
+#include "handrig/geometry/segment_distance.h"
 
 namespace handrig {
 
 namespace {
 
 using Vec3 = Eigen::Vector3d;
-
-Vec3 ClosestPointOnSegment(const Vec3& p, const Vec3& a, const Vec3& b) {
-  const Vec3 ab = b - a;
-  const double length2 = ab.squaredNorm();
-  if (length2 <= 0) return a;
-  return a + std::clamp((p - a).dot(ab) / length2, 0.0, 1.0) * ab;
-}
 
 Vec3 ClosestOnEdges(const Vec3& p, const Vec3& a, const Vec3& b, const Vec3& c) {
   const Vec3 candidates[3] = {ClosestPointOnSegment(p, a, b), ClosestPointOnSegment(p, b, c),

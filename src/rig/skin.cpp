@@ -14,6 +14,7 @@
 #include "handrig/core/threads.h"
 #include "handrig/geometry/hand_proportions.h"
 #include "handrig/geometry/raycast.h"
+#include "handrig/geometry/segment_distance.h"
 
 namespace handrig {
 
@@ -27,13 +28,6 @@ double SecondsSince(Clock::time_point t) {
 struct Segment {
   Eigen::Vector3d a, b;
 };
-
-Eigen::Vector3d ClosestOnSegment(const Segment& s, const Eigen::Vector3d& p) {
-  const Eigen::Vector3d ab = s.b - s.a;
-  const double len2 = ab.squaredNorm();
-  const double t = len2 > 0 ? std::clamp((p - s.a).dot(ab) / len2, 0.0, 1.0) : 0.0;
-  return s.a + t * ab;
-}
 
 struct Bone {
   int joint = 0;
@@ -178,7 +172,7 @@ SkinWeights ComputeSkinWeights(const TriangleMesh& mesh, const Skeleton& skeleto
     for (int b = 0; b < nb; ++b) {
       double best = std::numeric_limits<double>::infinity();
       for (const Segment& s : bones[b].segments) {
-        const Eigen::Vector3d q = ClosestOnSegment(s, p);
+        const Eigen::Vector3d q = ClosestPointOnSegment(p, s.a, s.b);
         const double d = (q - p).norm();
         if (d < best) best = d, closest[b] = q;
       }
