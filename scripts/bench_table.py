@@ -23,9 +23,16 @@ METRICS = [
     ("depth", "off_by_more_than_5mm", "depth >5mm", "{:.1%}"),
     ("fused", "mean_mm", "fused mean mm", "{:.2f}"),
     ("mesh", "accuracy_mm.mean_mm", "mesh acc mm", "{:.2f}"),
+    ("mesh", "accuracy_mm.p95_mm", "acc p95 mm", "{:.2f}"),
     ("mesh", "hausdorff_mm", "Hausdorff mm", "{:.1f}"),
     ("mesh", "completeness_1mm", "compl@1mm", "{:.2f}"),
+    ("mesh", "fscore_1mm.fscore", "F@1mm", "{:.2f}"),
     ("mesh", "fscore_2mm.fscore", "F@2mm", "{:.2f}"),
+    # The GT surface that 2 or more photos show, and the mesh's accuracy there (eval's by_sight).
+    ("mesh", "by_sight.seen_gt_fraction", "seen share", "{:.0%}"),
+    ("mesh", "by_sight.seen.accuracy_mm.mean_mm", "seen acc mm", "{:.2f}"),
+    ("mesh", "by_sight.seen.completeness_1mm", "seen compl@1mm", "{:.2f}"),
+    ("mesh", "by_sight.seen.fscore_1mm.fscore", "seen F@1mm", "{:.2f}"),
     ("mesh", "topology.watertight", "watertight", "{}"),
     ("mesh", "topology.genus", "genus", "{}"),
     ("mesh", "finger_separation.min_separated", "fingers apart", "{:.0%}"),
@@ -278,7 +285,10 @@ def main():
             cells = [r["capture"]] + [fmt_value("{:.1f}", cpu.get(s)) for s in cpu_stages]
             cells.append(f"{sum(cpu.values()):.1f}")
             lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", "## Accuracy against ground truth", ""]
+    lines += ["", "## Accuracy against ground truth", "",
+              "'seen' columns: the part of the GT hand surface that two or more photos show "
+              "(on the GT depth, inside the hand mask), and the mesh there; the rest (the palm's "
+              "underside and the pads on the table) the mesh can only guess.", ""]
     header = ["capture"] + [m[2] for m in METRICS]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <functional>
 #include <initializer_list>
 #include <map>
 #include <opencv2/imgcodecs.hpp>
@@ -180,15 +181,8 @@ Camera ScaledToImage(Camera camera, const cv::Size& size) {
   return camera;
 }
 
-// The fused cloud's points near the GT hand, less those the GT views show to be the scene beside
-// it (the table along the fingers' edges lies within millimetres of the hand's surface).
-Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
-  const PointCloud cloud = ReadPlyPointCloud(workspace / "dense" / "fused.ply");
-  std::vector<Eigen::Vector3d> points;
-  points.reserve(cloud.size());
-  for (const auto& p : cloud.positions) points.push_back(gt_from_rec.Apply(p.cast<double>()));
-  constexpr double kOnSurface = 1.5e-3;  // a point this close to a view's GT depth lies on it
-  SurfaceVotes votes;
+// Calls fn for each GT view that has a depth map and a mask; returns how many there were.
+int ForEachGtSceneView(const GroundTruth& gt, const std::function<void(const GtSceneView&)>& fn) {
   int views = 0;
   for (const auto& [id, image] : gt.model.images) {
     const std::string stem = ImageStem(image.name);
@@ -201,9 +195,24 @@ Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3&
     view.camera = ScaledToImage(gt.model.cameras.at(image.camera_id), size);
     view.cam_from_world = PoseOf(image);
     view.mask = ReadGtMask(mask_path, size);
-    AddSurfaceVotes(points, view, kOnSurface, &votes);
+    fn(view);
     ++views;
   }
+  return views;
+}
+
+constexpr double kOnSurface = 1.5e-3;  // a point this close to a view's GT depth lies on it
+
+// The fused cloud's points near the GT hand, less those the GT views show to be the scene beside
+// it (the table along the fingers' edges lies within millimetres of the hand's surface).
+Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3& gt_from_rec) {
+  const PointCloud cloud = ReadPlyPointCloud(workspace / "dense" / "fused.ply");
+  std::vector<Eigen::Vector3d> points;
+  points.reserve(cloud.size());
+  for (const auto& p : cloud.positions) points.push_back(gt_from_rec.Apply(p.cast<double>()));
+  SurfaceVotes votes;
+  const int views = ForEachGtSceneView(
+      gt, [&](const GtSceneView& view) { AddSurfaceVotes(points, view, kOnSurface, &votes); });
   size_t background = 0;
   if (views > 0) {
     const std::vector<bool> is_background = SeenAsBackground(votes);
@@ -250,6 +259,26 @@ Json FingerSeparationJson(const TriangleMesh& mesh_in_gt_frame, const GroundTrut
   return ToJson(CompareFingerSeparation(mesh_in_gt_frame, gt.hand_mesh, joints));
 }
 
+// The mesh's accuracy where the GT views show the hand (in two or more) and where they do not.
+Json MeshBySightJson(const TriangleMesh& mesh_in_gt_frame, const TriangleMesh& gt_hand,
+                     const GroundTruth& gt) {
+  if (!fs::is_directory(gt.dir / "depth"))
+    return Missing("the ground truth has no depth maps (gt/depth)");
+  int views = 0;
+  const SeenOnGt seen_on_gt = [&](const std::vector<Eigen::Vector3d>& points) {
+    SurfaceVotes votes;
+    views = ForEachGtSceneView(
+        gt, [&](const GtSceneView& view) { AddSurfaceVotes(points, view, kOnSurface, &votes); });
+    votes.hand.resize(points.size(), 0);
+    return SeenAsHand(votes);
+  };
+  const SightSplitComparison split = CompareMeshesBySight(mesh_in_gt_frame, gt_hand, seen_on_gt);
+  if (views == 0) return Missing("the ground truth has no depth maps and masks");
+  Json json = ToJson(split);
+  json["seen_in"] = "2 or more GT views (on the GT depth within 1.5 mm, inside the hand mask)";
+  return json;
+}
+
 Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const GroundTruth& gt,
                   const Sim3& gt_from_rec) {
   TriangleMesh mesh = ReadPlyMesh(mesh_file);
@@ -269,6 +298,7 @@ Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const Gr
       return {{"missing", "no surface is left beyond the wrist cut"}, {"topology", topology}};
   }
   Json json = ToJson(CompareMeshes(mesh, gt_hand));
+  json["by_sight"] = MeshBySightJson(mesh, gt_hand, gt);
   json["topology"] = topology;
   json["finger_separation"] = FingerSeparationJson(mesh, gt);
   json["wrist_cut"] = wrist_cut;

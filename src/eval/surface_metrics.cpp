@@ -8,6 +8,7 @@
 #include <utility>
 
 #include "handrig/core/error.h"
+#include "handrig/core/threads.h"
 
 namespace handrig {
 
@@ -20,24 +21,15 @@ double FScore(double precision, double recall) {
   return precision + recall > 0 ? 2 * precision * recall / (precision + recall) : 0;
 }
 
-// Distances from `count` area-uniform samples of `from` to the surface `to`.
-std::vector<double> SampledDistances(const TriangleMesh& from, const MeshDistance& to, size_t count,
-                                     uint64_t seed) {
-  const SurfaceSamples samples = SampleSurface(from.vertices, from.faces, count, seed);
+SurfaceSamples SamplesOf(const TriangleMesh& mesh, size_t count, uint64_t seed) {
+  SurfaceSamples samples = SampleSurface(mesh.vertices, mesh.faces, count, seed);
   HR_CHECK(!samples.points.empty(), "CompareMeshes: a mesh has no area");
-  return to.Distances(samples.points);
+  return samples;
 }
 
-}  // namespace
-
-MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
-                             const MeshComparisonOptions& options) {
-  const MeshDistance rec_surface(rec.vertices, rec.faces);
-  const MeshDistance gt_surface(gt.vertices, gt.faces);
-  const std::vector<double> accuracy =
-      SampledDistances(rec, gt_surface, options.num_samples, options.seed);
-  const std::vector<double> completeness =
-      SampledDistances(gt, rec_surface, options.num_samples, options.seed + 1);
+// accuracy: reconstructed samples -> GT distances; completeness: GT samples -> reconstruction.
+MeshComparison Score(std::vector<double> accuracy, std::vector<double> completeness,
+                     const MeshComparisonOptions& options) {
   MeshComparison comparison;
   comparison.num_samples = options.num_samples;
   for (double threshold : options.thresholds_m) {
@@ -48,10 +40,66 @@ MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
     score.fscore = FScore(score.precision, score.recall);
     comparison.scores.push_back(score);
   }
-  comparison.accuracy_m = ComputeErrorStats(accuracy);
-  comparison.completeness_m = ComputeErrorStats(completeness);
+  comparison.accuracy_m = ComputeErrorStats(std::move(accuracy));
+  comparison.completeness_m = ComputeErrorStats(std::move(completeness));
   comparison.hausdorff_m = std::max(comparison.accuracy_m.max, comparison.completeness_m.max);
   return comparison;
+}
+
+// The values whose flag is `keep`.
+std::vector<double> Where(const std::vector<double>& values, const std::vector<bool>& flags,
+                          bool keep) {
+  std::vector<double> kept;
+  for (size_t i = 0; i < values.size(); ++i)
+    if (flags[i] == keep) kept.push_back(values[i]);
+  return kept;
+}
+
+double FractionTrue(const std::vector<bool>& flags) {
+  return flags.empty() ? 0
+                       : static_cast<double>(std::count(flags.begin(), flags.end(), true)) /
+                             static_cast<double>(flags.size());
+}
+
+}  // namespace
+
+MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
+                             const MeshComparisonOptions& options) {
+  const MeshDistance rec_surface(rec.vertices, rec.faces);
+  const MeshDistance gt_surface(gt.vertices, gt.faces);
+  return Score(gt_surface.Distances(SamplesOf(rec, options.num_samples, options.seed).points),
+               rec_surface.Distances(SamplesOf(gt, options.num_samples, options.seed + 1).points),
+               options);
+}
+
+SightSplitComparison CompareMeshesBySight(const TriangleMesh& rec, const TriangleMesh& gt,
+                                          const SeenOnGt& seen_on_gt,
+                                          const MeshComparisonOptions& options) {
+  const MeshDistance rec_surface(rec.vertices, rec.faces);
+  const MeshDistance gt_surface(gt.vertices, gt.faces);
+  const SurfaceSamples rec_samples = SamplesOf(rec, options.num_samples, options.seed);
+  const SurfaceSamples gt_samples = SamplesOf(gt, options.num_samples, options.seed + 1);
+  // One query of seen_on_gt: the GT samples, then the GT points closest to the rec samples.
+  std::vector<Eigen::Vector3d> gt_points = gt_samples.points;
+  std::vector<double> accuracy(rec_samples.points.size());
+  gt_points.resize(gt_points.size() + accuracy.size());
+  ParallelFor(0, static_cast<int>(accuracy.size()), [&](int i) {
+    const MeshPoint closest = gt_surface.Closest(rec_samples.points[i]);
+    accuracy[i] = closest.distance;
+    gt_points[gt_samples.points.size() + i] = closest.point;
+  });
+  const std::vector<bool> seen = seen_on_gt(gt_points);
+  HR_CHECK(seen.size() == gt_points.size(), "CompareMeshesBySight: seen_on_gt's answer size");
+  const std::vector<bool> gt_seen(seen.begin(), seen.begin() + gt_samples.points.size());
+  const std::vector<bool> rec_seen(seen.begin() + gt_samples.points.size(), seen.end());
+  const std::vector<double> completeness = rec_surface.Distances(gt_samples.points);
+  SightSplitComparison split;
+  split.seen_gt_fraction = FractionTrue(gt_seen);
+  split.seen_rec_fraction = FractionTrue(rec_seen);
+  split.seen = Score(Where(accuracy, rec_seen, true), Where(completeness, gt_seen, true), options);
+  split.unseen =
+      Score(Where(accuracy, rec_seen, false), Where(completeness, gt_seen, false), options);
+  return split;
 }
 
 nlohmann::json ToJson(const MeshComparison& c) {
@@ -66,6 +114,13 @@ nlohmann::json ToJson(const MeshComparison& c) {
         {"precision", s.precision}, {"recall", s.recall}, {"fscore", s.fscore}};
   }
   return json;
+}
+
+nlohmann::json ToJson(const SightSplitComparison& c) {
+  return {{"seen_gt_fraction", c.seen_gt_fraction},
+          {"seen_rec_fraction", c.seen_rec_fraction},
+          {"seen", ToJson(c.seen)},
+          {"unseen", ToJson(c.unseen)}};
 }
 
 namespace {
@@ -174,6 +229,12 @@ std::vector<bool> SeenAsBackground(const SurfaceVotes& votes) {
   for (size_t i = 0; i < background.size(); ++i)
     background[i] = votes.background[i] >= 2 && votes.background[i] > votes.hand[i];
   return background;
+}
+
+std::vector<bool> SeenAsHand(const SurfaceVotes& votes, int min_views) {
+  std::vector<bool> hand(votes.hand.size());
+  for (size_t i = 0; i < hand.size(); ++i) hand[i] = votes.hand[i] >= min_views;
+  return hand;
 }
 
 nlohmann::json ToJson(const CloudComparison& c) {

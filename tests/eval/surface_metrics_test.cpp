@@ -54,6 +54,40 @@ TEST(CompareMeshes, MissingHalfHalvesTheCompleteness) {
   EXPECT_NEAR(json["hausdorff_mm"].get<double>(), 1000 * c.hausdorff_m, 1e-9);
 }
 
+// The GT's upper half is seen; the reconstruction's lower half lies 1 % of the radius outside it.
+TEST(CompareMeshesBySight, SplitsTheErrorsByWhatThePhotosShow) {
+  const TriangleMesh gt = Icosphere(5, 1.0);
+  TriangleMesh rec = gt;
+  for (Eigen::Vector3f& v : rec.vertices)
+    if (v.z() < 0) v *= 1.01f;
+  const SeenOnGt upper_half = [](const std::vector<Eigen::Vector3d>& points) {
+    std::vector<bool> seen;
+    for (const Eigen::Vector3d& p : points) seen.push_back(p.z() > 0);
+    return seen;
+  };
+  const SightSplitComparison c = CompareMeshesBySight(rec, gt, upper_half, Options(50000, {0.005}));
+  EXPECT_NEAR(c.seen_gt_fraction, 0.5, 0.02);
+  EXPECT_NEAR(c.seen_rec_fraction, 0.5, 0.02);
+  // Only faces that cross the equator are off on the seen side.
+  EXPECT_LT(c.seen.accuracy_m.mean, 3e-4);
+  EXPECT_LT(c.seen.completeness_m.mean, 3e-4);
+  EXPECT_GT(c.seen.scores[0].fscore, 0.98);
+  EXPECT_NEAR(c.unseen.accuracy_m.median, 0.01, 5e-4);
+  EXPECT_NEAR(c.unseen.completeness_m.median, 0.01, 5e-4);
+  EXPECT_LT(c.unseen.scores[0].fscore, 0.05);
+  const nlohmann::json json = ToJson(c);
+  EXPECT_NEAR(json["unseen"]["accuracy_mm"]["median_mm"].get<double>(), 10, 0.5);
+  EXPECT_NEAR(json["seen_gt_fraction"].get<double>(), c.seen_gt_fraction, 1e-12);
+  // Seen everywhere, the seen side is the whole comparison.
+  const SeenOnGt everywhere = [](const std::vector<Eigen::Vector3d>& points) {
+    return std::vector<bool>(points.size(), true);
+  };
+  const SightSplitComparison all =
+      CompareMeshesBySight(rec, gt, everywhere, Options(5000, {0.005}));
+  EXPECT_EQ(ToJson(all.seen), ToJson(CompareMeshes(rec, gt, Options(5000, {0.005}))));
+  EXPECT_EQ(all.unseen.accuracy_m.count, 0u);
+}
+
 TEST(CompareMeshes, IsDeterministic) {
   const TriangleMesh gt = Icosphere(3, 1.0);
   const TriangleMesh rec = Icosphere(2, 1.01);
@@ -199,7 +233,7 @@ GtSceneView BlockOnTable(const Eigen::Vector3d& eye) {
   return v;
 }
 
-TEST(SeenAsBackground, TheTableBesideTheHandIsBackgroundFloatersAreNot) {
+TEST(SurfaceVotes, TheTableBesideTheHandIsBackgroundFloatersAreNot) {
   const std::vector<Eigen::Vector3d> points = {
       {0.07, 0.0, 0.0},     // the table beside the block
       {0.0, 0.02, 0.01},    // the block's top
@@ -213,10 +247,13 @@ TEST(SeenAsBackground, TheTableBesideTheHandIsBackgroundFloatersAreNot) {
   EXPECT_EQ(votes.background, (std::vector<int>{2, 0, 0, 0, 2}));
   EXPECT_EQ(votes.hand, (std::vector<int>{0, 2, 0, 0, 0}));
   EXPECT_EQ(SeenAsBackground(votes), (std::vector<bool>{true, false, false, false, true}));
+  EXPECT_EQ(SeenAsHand(votes), (std::vector<bool>{false, true, false, false, false}));
   // One view is not enough to call a point background.
   SurfaceVotes one;
   AddSurfaceVotes(points, BlockOnTable({0.03, 0, 0.5}), 1.5e-3, &one);
   EXPECT_EQ(SeenAsBackground(one), std::vector<bool>(points.size(), false));
+  EXPECT_EQ(SeenAsHand(one), std::vector<bool>(points.size(), false));
+  EXPECT_EQ(SeenAsHand(one, 1), (std::vector<bool>{false, true, false, false, false}));
 }
 
 }  // namespace

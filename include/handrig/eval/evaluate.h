@@ -24,8 +24,9 @@
 //               and background_views
 //   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology),
 //               "finger_separation": ToJson(FingerSeparation) (eval/finger_separation.h),
-//               "wrist_cut" (how the segment stage's cut was applied) and "file" (the mesh
-//               evaluated)
+//               "wrist_cut" (how the segment stage's cut was applied), "file" (the mesh
+//               evaluated) and "by_sight": ToJson(SightSplitComparison), the comparison split
+//               into the GT surface seen in 2 or more GT views (SeenAsHand) and the rest
 //   keypoints2d (undistort, keypoints2d): see Keypoints2dToJson in eval/keypoint2d_metrics.h
 //   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source",
 //               "handedness" (left/right) and "handedness_correct" (against gt/joints.json)

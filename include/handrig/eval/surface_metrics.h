@@ -3,6 +3,7 @@
 // frame (metres); and the topology of a mesh.
 #include <cstddef>
 #include <cstdint>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <opencv2/core.hpp>
 #include <vector>
@@ -40,6 +41,23 @@ struct MeshComparison {
 MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
                              const MeshComparisonOptions& options = {});
 
+// For points on the GT hand surface (GT frame), whether the photos show each one.
+using SeenOnGt = std::function<std::vector<bool>(const std::vector<Eigen::Vector3d>&)>;
+
+// CompareMeshes split by what the photos show. `seen` compares the GT samples that `seen_on_gt`
+// marks with the reconstructed samples whose closest GT point it marks; `unseen` the others. A
+// capture of a hand on a table never shows the palm's underside or the fingers' pads: there the
+// reconstruction can only guess, and `seen` tells how well it does where the photos hold the
+// answer. Statistics of an empty side are 0.
+struct SightSplitComparison {
+  double seen_gt_fraction = 0;   // of the GT samples
+  double seen_rec_fraction = 0;  // of the reconstructed samples
+  MeshComparison seen, unseen;
+};
+SightSplitComparison CompareMeshesBySight(const TriangleMesh& rec, const TriangleMesh& gt,
+                                          const SeenOnGt& seen_on_gt,
+                                          const MeshComparisonOptions& options = {});
+
 // The faces whose centroid lies more than `margin` on the positive side of the plane
 // normal . x = offset (normal: unit), vertices unchanged. The mesh eval compares both meshes
 // after the workspace's wrist cut: the GT loses its forearm stub, the reconstruction its cap.
@@ -50,6 +68,8 @@ TriangleMesh FacesAbovePlane(const TriangleMesh& mesh, const Eigen::Vector3d& no
 // hausdorff_mm, and per threshold T (as "1mm", "2mm", "0.5mm"): completeness_<T> (= recall),
 // fscore_<T> {precision, recall, fscore}.
 nlohmann::json ToJson(const MeshComparison& comparison);
+// Keys: seen_gt_fraction, seen_rec_fraction, seen {as MeshComparison}, unseen {same}.
+nlohmann::json ToJson(const SightSplitComparison& comparison);
 
 struct MeshTopology {
   size_t num_vertices = 0, num_faces = 0;
@@ -111,6 +131,8 @@ void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneVi
 // on the surface outside the hand mask in at least two views and in more views than inside it.
 // Points that no view puts on a surface (floaters, errors) are not background: they count.
 std::vector<bool> SeenAsBackground(const SurfaceVotes& votes);
+// The points on the hand's surface in at least `min_views` views (two: what stereo needs).
+std::vector<bool> SeenAsHand(const SurfaceVotes& votes, int min_views = 2);
 
 // Keys: num_points, num_near_hand, near_hand_mm, mean_mm, median_mm, p95_mm, max_mm, within_1mm,
 // within_2mm.
