@@ -540,199 +540,257 @@ void ClipMeshWithPlane(TriangleMesh* mesh, const CutPlane& plane) {
   mesh->colors.clear();
 }
 
-TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options,
-                                 MeshSummary* summary_out) {
-  options.Check();
-  const auto t0 = Clock::now();
-  MeshSummary summary;
-  summary.method = EnumToString(options.method);
-  const PointCloud& cloud = in.points;
-  summary.input_points = cloud.size();
-  if (cloud.size() < static_cast<size_t>(options.min_points))
+namespace {
+
+void CheckInput(const MeshInput& in, const MeshOptions& options) {
+  const size_t count = in.points.size();
+  if (count < static_cast<size_t>(options.min_points))
     throw Error(
-        "mesh: too few hand points (" + std::to_string(cloud.size()) + ")",
+        "mesh: too few hand points (" + std::to_string(count) + ")",
         "the segment stage kept fewer than mesh.min_points = " + std::to_string(options.min_points),
         "check the segment stage's summary");
-  if (!cloud.HasNormals())
+  if (!in.points.HasNormals())
     throw Error("mesh: the hand points have no normals", "Poisson needs oriented points",
                 "the fused cloud must carry normals (COLMAP's stereo_fusion writes them)");
-  HR_CHECK(in.visibility.empty() || in.visibility.size() == cloud.size());
+  HR_CHECK(in.visibility.empty() || in.visibility.size() == count);
   HR_CHECK(in.metres_per_unit > 0);
-  const double mm = 1e-3 / in.metres_per_unit;
+}
 
+// The input points with their normals turned toward the cameras, averaged per voxel of `spacing`.
+Samples AveragedSamples(const MeshInput& in, const MeshOptions& options, double spacing,
+                        MeshSummary* summary) {
+  const PointCloud& cloud = in.points;
   std::vector<Eigen::Vector3d> pts(cloud.size()), normals(cloud.size());
   for (size_t i = 0; i < cloud.size(); ++i) {
     pts[i] = cloud.positions[i].cast<double>();
     normals[i] = cloud.normals[i].cast<double>().normalized();
   }
-  summary.flipped_normals = OrientNormalsTowardCameras(in, &normals);
-  const double spacing = options.sample_spacing_mm * mm;
+  summary->flipped_normals = OrientNormalsTowardCameras(in, &normals);
   // Only the visibility mesher uses the samples' cameras.
   static const std::vector<std::vector<uint32_t>> kNoCameras;
-  Samples samples =
-      VoxelAverage(pts, normals,
-                   options.method == MeshMethod::kVisibility ? in.visibility : kNoCameras, spacing);
-  HandBound bound;
-  std::optional<mesh_internal::WristSection> section;
-  if (in.wrist_cut) {
-    // Samples beyond the cut would bulge the surface past the cap.
-    const CutPlane& cut = *in.wrist_cut;
-    samples.KeepIf([&](const Eigen::Vector3d& p) { return cut.normal.dot(p) - cut.offset >= 0; });
-    section =
-        mesh_internal::MakeWristSection(*in.wrist_cut, in.support_planes, samples.points, spacing);
+  return VoxelAverage(pts, normals,
+                      options.method == MeshMethod::kVisibility ? in.visibility : kNoCameras,
+                      spacing);
+}
+
+// The palm prior from the joints, the samples, the cameras and the tables, reported in the summary.
+mesh_internal::PalmPrior MakePalmPrior(const MeshInput& in, const Samples& samples,
+                                       const MeshOptions& options, double spacing, double mm,
+                                       MeshSummary* summary) {
+  std::vector<Eigen::Vector3d> table_normals;
+  for (const CutPlane& plane : in.support_planes) table_normals.push_back(plane.normal);
+  mesh_internal::PalmPrior palm(
+      in.joints, samples.points, in.camera_centres, table_normals,
+      mesh_internal::PalmParams{.max_thickness = options.palm_max_thickness,
+                                .est_thickness = options.palm_thickness,
+                                .cell = 2 * spacing});
+  summary->palm_anchored_cells = palm.anchored_cells();
+  if (!palm.used()) {
+    summary->warnings.push_back("palm prior skipped: " + palm.skipped());
+    return palm;
   }
+  if (palm.anchored_cells() > 0) summary->palm_thickness_mm = palm.thickness() / mm;
+  summary->palm_underside_cells = palm.underside_cells();
+  if (palm.underside_cells() > 0) summary->palm_underside_mm = palm.est_thickness() / mm;
+  summary->palm_underside_skipped = palm.underside_skipped();
+  return palm;
+}
+
+// The bound and what it points into. Built in place (BuildBound), never copied or moved.
+struct BoundParts {
+  BoundParts() = default;
+  BoundParts(const BoundParts&) = delete;
+  BoundParts& operator=(const BoundParts&) = delete;
+
+  std::optional<mesh_internal::WristSection> section;
   std::optional<mesh_internal::MaskHull> hull;
+  std::optional<mesh_internal::FreeSpace> free_space;
+  std::optional<mesh_internal::TubePrior> tube;
+  std::optional<mesh_internal::PalmPrior> palm;
+  std::vector<Eigen::Vector3d> tube_samples;  // the samples inside the fitted tubes
+  std::optional<NearSamples> seen, seen_by_tube;
+  HandBound bound;
+};
+
+// The wrist cut drops the samples beyond it (they would bulge the surface past the cap), the mask
+// hull those outside the hand masks; the cap's points are added. Then the carving terms, the
+// seen-sample indices (over the final samples: they must not change after) and the box.
+void BuildBound(const MeshInput& in, const MeshOptions& options, double mm, Samples* samples,
+                BoundParts* parts, MeshSummary* summary) {
+  const double spacing = options.sample_spacing_mm * mm;
+  HandBound& bound = parts->bound;
+  if (in.wrist_cut) {
+    const CutPlane& cut = *in.wrist_cut;
+    samples->KeepIf([&](const Eigen::Vector3d& p) { return cut.normal.dot(p) - cut.offset >= 0; });
+    parts->section =
+        mesh_internal::MakeWristSection(cut, in.support_planes, samples->points, spacing);
+  }
+  const mesh_internal::WristSection* section = parts->section ? &*parts->section : nullptr;
   if (options.carve_min_views > 0 && !in.views.empty()) {
-    hull.emplace(in.views, options.carve_min_views, section ? &*section : nullptr,
-                 options.carve_margin_mm * mm);
-    summary.carve_views = hull->num_views();
-    bound.hull = &*hull;
+    parts->hull.emplace(in.views, options.carve_min_views, section, options.carve_margin_mm * mm);
+    summary->carve_views = parts->hull->num_views();
+    bound.hull = &*parts->hull;
     bound.hull_margin = options.carve_margin_mm * mm;
-    summary.carved_samples = RemoveCarvedSamples(*hull, bound.hull_margin, &samples);
+    summary->carved_samples = RemoveCarvedSamples(*parts->hull, bound.hull_margin, samples);
   }
   if (section) {
-    summary.forearm_on_support = section->on_support;
-    summary.cap_points = AddCapPoints(*section, spacing, 2 * spacing, &samples);
+    summary->forearm_on_support = section->on_support;
+    summary->cap_points = AddCapPoints(*section, spacing, 2 * spacing, samples);
     bound.planes.push_back(*in.wrist_cut);
   }
   for (const CutPlane& plane : in.support_planes) bound.planes.push_back(plane);
-  summary.support_clips = static_cast<int>(in.support_planes.size());
-  summary.surface_samples = samples.points.size();
-  if (samples.points.size() < static_cast<size_t>(options.min_points) / 4)
-    throw Error("mesh: too few hand samples left (" + std::to_string(samples.points.size()) + ")",
-                std::to_string(summary.carved_samples) + " were outside the hand masks",
+  summary->support_clips = static_cast<int>(in.support_planes.size());
+  summary->surface_samples = samples->points.size();
+  if (samples->points.size() < static_cast<size_t>(options.min_points) / 4)
+    throw Error("mesh: too few hand samples left (" + std::to_string(samples->points.size()) + ")",
+                std::to_string(summary->carved_samples) + " were outside the hand masks",
                 "check segment/masks, or set mesh.carve_min_views=0");
-  std::optional<mesh_internal::FreeSpace> free_space;
   if (options.freespace_min_views > 0 && !in.views.empty()) {
     // Discs of one spacing's radius close the gaps between neighbouring samples.
-    free_space.emplace(in.views, samples.points, spacing, options.freespace_min_views,
-                       options.freespace_margin_mm * mm);
-    summary.freespace_views = free_space->num_views();
-    if (free_space->num_views() > 0) bound.free_space = &*free_space;
+    parts->free_space.emplace(in.views, samples->points, spacing, options.freespace_min_views,
+                              options.freespace_margin_mm * mm);
+    summary->freespace_views = parts->free_space->num_views();
+    if (parts->free_space->num_views() > 0) bound.free_space = &*parts->free_space;
   }
-  std::optional<mesh_internal::TubePrior> tube;
   if (options.tube_prior && !in.joints.empty()) {
-    tube = MakeTubePrior(in.joints, samples, options, mm, &summary);
-    if (tube->num_used() > 0) bound.tube = &*tube;
+    parts->tube = MakeTubePrior(in.joints, *samples, options, mm, summary);
+    if (parts->tube->num_used() > 0) bound.tube = &*parts->tube;
   } else if (options.tube_prior) {
-    summary.warnings.push_back("tube prior: no joints given, not applied");
+    summary->warnings.push_back("tube prior: no joints given, not applied");
   }
-  std::optional<mesh_internal::PalmPrior> palm;
   if (options.palm_prior && !in.joints.empty()) {
-    std::vector<Eigen::Vector3d> table_normals;
-    for (const CutPlane& plane : in.support_planes) table_normals.push_back(plane.normal);
-    palm.emplace(in.joints, samples.points, in.camera_centres, table_normals,
-                 mesh_internal::PalmParams{.max_thickness = options.palm_max_thickness,
-                                           .est_thickness = options.palm_thickness,
-                                           .cell = 2 * spacing});
-    summary.palm_anchored_cells = palm->anchored_cells();
-    if (palm->used()) {
-      bound.palm = &*palm;
-      if (palm->anchored_cells() > 0) summary.palm_thickness_mm = palm->thickness() / mm;
-      summary.palm_underside_cells = palm->underside_cells();
-      if (palm->underside_cells() > 0) summary.palm_underside_mm = palm->est_thickness() / mm;
-      summary.palm_underside_skipped = palm->underside_skipped();
-    } else {
-      summary.warnings.push_back("palm prior skipped: " + palm->skipped());
-    }
+    parts->palm = MakePalmPrior(in, *samples, options, spacing, mm, summary);
+    if (parts->palm->used()) bound.palm = &*parts->palm;
   } else if (options.palm_prior) {
-    summary.warnings.push_back("palm prior: no joints given, not applied");
+    summary->warnings.push_back("palm prior: no joints given, not applied");
   }
-  std::optional<NearSamples> seen;
   if (bound.hull || bound.free_space || bound.tube || bound.palm) {
-    seen.emplace(samples.points, 2 * spacing);
-    bound.seen = &*seen;
+    parts->seen.emplace(samples->points, 2 * spacing);
+    bound.seen = &*parts->seen;
   }
-  std::vector<Eigen::Vector3d> tube_samples;
-  std::optional<NearSamples> seen_by_tube;
   if (bound.tube) {
-    for (const Eigen::Vector3d& p : samples.points)
-      if (bound.tube->SignedDistance(p) <= 0) tube_samples.push_back(p);
-    summary.tube_outside_samples = samples.points.size() - tube_samples.size();
-    seen_by_tube.emplace(tube_samples, 2 * spacing);
-    bound.seen_by_tube = &*seen_by_tube;
+    for (const Eigen::Vector3d& p : samples->points)
+      if (bound.tube->SignedDistance(p) <= 0) parts->tube_samples.push_back(p);
+    summary->tube_outside_samples = samples->points.size() - parts->tube_samples.size();
+    parts->seen_by_tube.emplace(parts->tube_samples, 2 * spacing);
+    bound.seen_by_tube = &*parts->seen_by_tube;
   }
-  for (const auto& p : samples.points) bound.box.extend(p);
+  for (const auto& p : samples->points) bound.box.extend(p);
   bound.box.min().array() -= 10 * spacing;
   bound.box.max().array() += 10 * spacing;
+}
 
+// The implicit surface on the grid (Poisson or visibility), bounded, its topology made a ball's.
+mesh_internal::ValueGrid BoundedSurfaceGrid(const MeshInput& in, const MeshOptions& options,
+                                            double mm, const Samples& samples,
+                                            const HandBound& bound, MeshSummary* summary) {
   auto t = Clock::now();
+  const double spacing = options.sample_spacing_mm * mm;
   const double voxel = options.grid_voxel_mm * mm;
-  BoundCounts counts;
   mesh_internal::ValueGrid grid = MakeGrid(bound.box, voxel);
   if (options.method == MeshMethod::kPoisson)
     PoissonDistances(samples, spacing, &grid);
   else
     VisibilityDistances(samples, in.camera_centres, spacing,
-                        {options.visibility_quality_weight, 0.5 * spacing}, &grid, &summary);
+                        {options.visibility_quality_weight, 0.5 * spacing}, &grid, summary);
+  BoundCounts counts;
   ApplyBound(bound, &grid, &counts);
-  summary.grid_points = grid.size();
-  summary.mask_carved_points = counts.by_masks;
-  summary.freespace_carved_points = counts.by_free_space;
-  summary.tube_carved_points = counts.by_tube;
-  summary.palm_carved_points = counts.by_palm;
-  summary.seconds_surface = Seconds(t);
+  summary->grid_points = grid.size();
+  summary->mask_carved_points = counts.by_masks;
+  summary->freespace_carved_points = counts.by_free_space;
+  summary->tube_carved_points = counts.by_tube;
+  summary->palm_carved_points = counts.by_palm;
+  summary->seconds_surface = Seconds(t);
   t = Clock::now();
   const auto topology = mesh_internal::MakeBallTopology(&grid, static_cast<float>(0.5 * voxel),
                                                         static_cast<float>(-0.5 * voxel));
-  summary.raw_components = topology.inside_components;
-  summary.dropped_voxels = topology.dropped_voxels;
-  summary.cavities_filled = topology.cavities;
-  summary.handles_cut = topology.handles_cut;
-  summary.cut_voxels = topology.cut_voxels;
-  summary.seconds_topology = Seconds(t);
+  summary->raw_components = topology.inside_components;
+  summary->dropped_voxels = topology.dropped_voxels;
+  summary->cavities_filled = topology.cavities;
+  summary->handles_cut = topology.handles_cut;
+  summary->cut_voxels = topology.cut_voxels;
+  summary->seconds_topology = Seconds(t);
   if (topology.inside_components == 0)
     throw Error("mesh: the implicit surface encloses nothing",
                 "no grid point is inside both the Poisson surface and the bounds (table, wrist "
                 "cut, hand masks)",
                 "check segment/masks, or set mesh.carve_min_views=0");
-  t = Clock::now();
-  TriangleMesh mesh = ExtractSurface(grid);
-  grid = {};
-  summary.raw_faces = mesh.faces.size();
+  return grid;
+}
+
+void LogSurface(const MeshSummary& s, const MeshOptions& options) {
   spdlog::info(
       "mesh: {} on {} samples ({} cap, {} carved by {} masks), {} grid points of {:.2f} mm, "
       "{} inside the surface carved by masks, {} by the free space of {} depth maps, {} by {} "
       "finger tubes, {} samples outside them, {} by the palm's thickness ({:.1f} s); {} inside "
       "component(s), {} cavities filled, {} handle(s) cut ({} voxels, {:.1f} s) -> {} faces",
-      summary.method, summary.surface_samples, summary.cap_points, summary.carved_samples,
-      summary.carve_views, summary.grid_points, options.grid_voxel_mm, summary.mask_carved_points,
-      summary.freespace_carved_points, summary.freespace_views, summary.tube_carved_points,
-      summary.tube_bones_used, summary.tube_outside_samples, summary.palm_carved_points,
-      summary.seconds_surface, summary.raw_components, summary.cavities_filled, summary.handles_cut,
-      summary.cut_voxels, summary.seconds_topology, summary.raw_faces);
-  MeshStats stats = AnalyseMesh(mesh);
-  if (!stats.watertight) {
+      s.method, s.surface_samples, s.cap_points, s.carved_samples, s.carve_views, s.grid_points,
+      options.grid_voxel_mm, s.mask_carved_points, s.freespace_carved_points, s.freespace_views,
+      s.tube_carved_points, s.tube_bones_used, s.tube_outside_samples, s.palm_carved_points,
+      s.seconds_surface, s.raw_components, s.cavities_filled, s.handles_cut, s.cut_voxels,
+      s.seconds_topology, s.raw_faces);
+}
+
+// Repair (a safety net), smoothing, the flat cuts back onto their planes, decimation that keeps
+// the topology, outward faces and vertex normals. Returns the final stats.
+MeshStats CleanUp(const MeshOptions& options, const std::vector<CutPlane>& planes,
+                  TriangleMesh* mesh, MeshSummary* summary) {
+  if (!AnalyseMesh(*mesh).watertight) {
     // Marching cubes closes the surface by construction: a safety net only.
-    const auto repair = mesh_internal::RepairMesh(&mesh, options.max_hole_edges);
-    summary.holes_filled = repair.holes_filled;
-    summary.holes_left = repair.holes_left;
-    summary.warnings.push_back("marching cubes left an open surface: repaired");
+    const auto repair = mesh_internal::RepairMesh(mesh, options.max_hole_edges);
+    summary->holes_filled = repair.holes_filled;
+    summary->holes_left = repair.holes_left;
+    summary->warnings.push_back("marching cubes left an open surface: repaired");
   }
   if (options.smooth_iterations > 0)
-    TaubinSmooth(&mesh, options.smooth_iterations, options.smooth_lambda, options.smooth_mu);
+    TaubinSmooth(mesh, options.smooth_iterations, options.smooth_lambda, options.smooth_mu);
   // Smoothing moves the flat cuts a little past their planes: back onto them.
-  for (auto& v : mesh.vertices)
-    for (const CutPlane& c : bound.planes) {
+  for (auto& v : mesh->vertices)
+    for (const CutPlane& c : planes) {
       const double d = c.normal.dot(v.cast<double>()) - c.offset;
       if (d < 0) v -= (d * c.normal).cast<float>();
     }
-  const TriangleMesh undecimated = mesh;
-  const MeshStats before = AnalyseMesh(undecimated);
-  if (static_cast<int>(mesh.faces.size()) > options.target_faces) {
-    mesh_internal::SimplifyMesh(&mesh, options.target_faces);
-    if (!SameTopology(AnalyseMesh(mesh), before)) {
-      mesh = undecimated;
-      summary.warnings.push_back("decimation changed the topology: kept it undecimated (" +
-                                 std::to_string(mesh.faces.size()) + " faces)");
+  if (static_cast<int>(mesh->faces.size()) > options.target_faces) {
+    const TriangleMesh undecimated = *mesh;
+    const MeshStats before = AnalyseMesh(undecimated);
+    mesh_internal::SimplifyMesh(mesh, options.target_faces);
+    if (!SameTopology(AnalyseMesh(*mesh), before)) {
+      *mesh = undecimated;
+      summary->warnings.push_back("decimation changed the topology: kept it undecimated (" +
+                                  std::to_string(mesh->faces.size()) + " faces)");
     }
   }
-  stats = AnalyseMesh(mesh);
+  MeshStats stats = AnalyseMesh(*mesh);
   if (stats.volume < 0) {
-    FlipFaces(&mesh);
+    FlipFaces(mesh);
     stats.volume = -stats.volume;
   }
-  ComputeVertexNormals(&mesh);
+  ComputeVertexNormals(mesh);
+  return stats;
+}
+
+}  // namespace
+
+TriangleMesh ReconstructHandMesh(const MeshInput& in, const MeshOptions& options,
+                                 MeshSummary* summary_out) {
+  options.Check();
+  CheckInput(in, options);
+  const auto t0 = Clock::now();
+  MeshSummary summary;
+  summary.method = EnumToString(options.method);
+  summary.input_points = in.points.size();
+  const double mm = 1e-3 / in.metres_per_unit;
+  Samples samples = AveragedSamples(in, options, options.sample_spacing_mm * mm, &summary);
+  BoundParts parts;
+  BuildBound(in, options, mm, &samples, &parts, &summary);
+  mesh_internal::ValueGrid grid =
+      BoundedSurfaceGrid(in, options, mm, samples, parts.bound, &summary);
+  const auto t = Clock::now();  // extraction and clean-up
+  TriangleMesh mesh = ExtractSurface(grid);
+  grid = {};
+  summary.raw_faces = mesh.faces.size();
+  LogSurface(summary, options);
+  const MeshStats stats = CleanUp(options, parts.bound.planes, &mesh, &summary);
   summary.seconds_cleanup = Seconds(t);
   summary.final = stats;
   summary.volume_ml = stats.volume * std::pow(in.metres_per_unit, 3) * 1e6;
