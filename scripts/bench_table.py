@@ -28,8 +28,10 @@ METRICS = [
     ("mesh", "completeness_1mm", "compl@1mm", "{:.2f}"),
     ("mesh", "fscore_1mm.fscore", "F@1mm", "{:.2f}"),
     ("mesh", "fscore_2mm.fscore", "F@2mm", "{:.2f}"),
-    # The GT surface that 2 or more photos show, and the mesh's accuracy there (eval's by_sight).
-    ("mesh", "by_sight.seen_gt_fraction", "seen share", "{:.0%}"),
+    # What 2 or more GT views show (eval's by_sight): the GT surface on the hand, and the mesh
+    # whose closest GT point is seen or that the views see through; the mesh there.
+    ("mesh", "by_sight.seen_gt_fraction", "seen GT share", "{:.0%}"),
+    ("mesh", "by_sight.seen_rec_fraction", "seen mesh share", "{:.0%}"),
     ("mesh", "by_sight.seen.accuracy_mm.mean_mm", "seen acc mm", "{:.2f}"),
     ("mesh", "by_sight.seen.completeness_1mm", "seen compl@1mm", "{:.2f}"),
     ("mesh", "by_sight.seen.fscore_1mm.fscore", "seen F@1mm", "{:.2f}"),
@@ -286,9 +288,11 @@ def main():
             cells.append(f"{sum(cpu.values()):.1f}")
             lines.append("| " + " | ".join(cells) + " |")
     lines += ["", "## Accuracy against ground truth", "",
-              "'seen' columns: the part of the GT hand surface that two or more photos show "
-              "(on the GT depth, inside the hand mask), and the mesh there; the rest (the palm's "
-              "underside and the pads on the table) the mesh can only guess.", ""]
+              "'seen' columns (eval's mesh.by_sight): the GT hand surface that two or more GT "
+              "views show, and the part of the mesh whose closest GT point is seen or that two or "
+              "more views see through (a web between fingers counts); the mesh's accuracy there. "
+              "The rest (the palm's underside, the pads on the table, surface seen in one view) "
+              "the mesh can only guess.", ""]
     header = ["capture"] + [m[2] for m in METRICS]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     for r in rows:

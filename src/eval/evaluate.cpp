@@ -181,24 +181,34 @@ Camera ScaledToImage(Camera camera, const cv::Size& size) {
   return camera;
 }
 
-// Calls fn for each GT view that has a depth map and a mask; returns how many there were.
-int ForEachGtSceneView(const GroundTruth& gt, const std::function<void(const GtSceneView&)>& fn) {
-  int views = 0;
+struct GtSceneViewFiles {
+  const Image* image;
+  fs::path depth, mask;
+};
+
+// The GT views that have a depth map and a mask.
+std::vector<GtSceneViewFiles> SceneViewFiles(const GroundTruth& gt) {
+  std::vector<GtSceneViewFiles> files;
   for (const auto& [id, image] : gt.model.images) {
     const std::string stem = ImageStem(image.name);
-    const fs::path depth_path = gt.dir / "depth" / (stem + ".bin");
-    const fs::path mask_path = gt.dir / "masks" / (stem + ".png");
-    if (!fs::exists(depth_path) || !fs::exists(mask_path)) continue;
-    GtSceneView view;
-    view.depth = ReadColmapMap(depth_path);
-    const cv::Size size(view.depth.width, view.depth.height);
-    view.camera = ScaledToImage(gt.model.cameras.at(image.camera_id), size);
-    view.cam_from_world = PoseOf(image);
-    view.mask = ReadGtMask(mask_path, size);
-    fn(view);
-    ++views;
+    GtSceneViewFiles f{&image, gt.dir / "depth" / (stem + ".bin"),
+                       gt.dir / "masks" / (stem + ".png")};
+    if (fs::exists(f.depth) && fs::exists(f.mask)) files.push_back(std::move(f));
   }
-  return views;
+  return files;
+}
+
+// Calls fn for each GT view that has a depth map and a mask, one loaded at a time.
+void ForEachGtSceneView(const GroundTruth& gt, const std::function<void(const GtSceneView&)>& fn) {
+  for (const GtSceneViewFiles& f : SceneViewFiles(gt)) {
+    GtSceneView view;
+    view.depth = ReadColmapMap(f.depth);
+    const cv::Size size(view.depth.width, view.depth.height);
+    view.camera = ScaledToImage(gt.model.cameras.at(f.image->camera_id), size);
+    view.cam_from_world = PoseOf(*f.image);
+    view.mask = ReadGtMask(f.mask, size);
+    fn(view);
+  }
 }
 
 constexpr double kOnSurface = 1.5e-3;  // a point this close to a view's GT depth lies on it
@@ -211,7 +221,8 @@ Json EvaluateFused(const fs::path& workspace, const GroundTruth& gt, const Sim3&
   points.reserve(cloud.size());
   for (const auto& p : cloud.positions) points.push_back(gt_from_rec.Apply(p.cast<double>()));
   SurfaceVotes votes;
-  const int views = ForEachGtSceneView(
+  const int views = static_cast<int>(SceneViewFiles(gt).size());
+  ForEachGtSceneView(
       gt, [&](const GtSceneView& view) { AddSurfaceVotes(points, view, kOnSurface, &votes); });
   size_t background = 0;
   if (views > 0) {
@@ -259,23 +270,27 @@ Json FingerSeparationJson(const TriangleMesh& mesh_in_gt_frame, const GroundTrut
   return ToJson(CompareFingerSeparation(mesh_in_gt_frame, gt.hand_mesh, joints));
 }
 
-// The mesh's accuracy where the GT views show the hand (in two or more) and where they do not.
-Json MeshBySightJson(const TriangleMesh& mesh_in_gt_frame, const TriangleMesh& gt_hand,
-                     const GroundTruth& gt) {
-  if (!fs::is_directory(gt.dir / "depth"))
-    return Missing("the ground truth has no depth maps (gt/depth)");
-  int views = 0;
-  const SeenOnGt seen_on_gt = [&](const std::vector<Eigen::Vector3d>& points) {
+// The mesh against the GT hand, with "by_sight" (CompareMeshesBySight) when the GT has views with
+// depth maps and masks.
+Json CompareWithGtHand(const TriangleMesh& mesh_in_gt_frame, const TriangleMesh& gt_hand,
+                       const GroundTruth& gt) {
+  const size_t views = SceneViewFiles(gt).size();
+  if (views == 0) {
+    Json json = ToJson(CompareMeshes(mesh_in_gt_frame, gt_hand));
+    json["by_sight"] = Missing("the ground truth has no views with depth maps and masks");
+    return json;
+  }
+  const SightOfPoints sight = [&](const std::vector<Eigen::Vector3d>& points) {
     SurfaceVotes votes;
-    views = ForEachGtSceneView(
+    ForEachGtSceneView(
         gt, [&](const GtSceneView& view) { AddSurfaceVotes(points, view, kOnSurface, &votes); });
-    votes.hand.resize(points.size(), 0);
-    return SeenAsHand(votes);
+    return SightOf(votes);
   };
-  const SightSplitComparison split = CompareMeshesBySight(mesh_in_gt_frame, gt_hand, seen_on_gt);
-  if (views == 0) return Missing("the ground truth has no depth maps and masks");
-  Json json = ToJson(split);
-  json["seen_in"] = "2 or more GT views (on the GT depth within 1.5 mm, inside the hand mask)";
+  const SightSplitComparison split = CompareMeshesBySight(mesh_in_gt_frame, gt_hand, sight);
+  Json json = ToJson(split.all);
+  json["by_sight"] = ToJson(split);
+  json["by_sight"]["views"] = views;
+  json["by_sight"]["on_surface_mm"] = kOnSurface * 1e3;
   return json;
 }
 
@@ -297,8 +312,7 @@ Json EvaluateMesh(const fs::path& workspace, const fs::path& mesh_file, const Gr
     if (mesh.faces.empty() || gt_hand.faces.empty())
       return {{"missing", "no surface is left beyond the wrist cut"}, {"topology", topology}};
   }
-  Json json = ToJson(CompareMeshes(mesh, gt_hand));
-  json["by_sight"] = MeshBySightJson(mesh, gt_hand, gt);
+  Json json = CompareWithGtHand(mesh, gt_hand, gt);
   json["topology"] = topology;
   json["finger_separation"] = FingerSeparationJson(mesh, gt);
   json["wrist_cut"] = wrist_cut;

@@ -23,7 +23,7 @@ double FScore(double precision, double recall) {
 
 SurfaceSamples SamplesOf(const TriangleMesh& mesh, size_t count, uint64_t seed) {
   SurfaceSamples samples = SampleSurface(mesh.vertices, mesh.faces, count, seed);
-  HR_CHECK(!samples.points.empty(), "CompareMeshes: a mesh has no area");
+  HR_CHECK(!samples.points.empty(), "mesh comparison: a mesh has no area");
   return samples;
 }
 
@@ -73,25 +73,32 @@ MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
 }
 
 SightSplitComparison CompareMeshesBySight(const TriangleMesh& rec, const TriangleMesh& gt,
-                                          const SeenOnGt& seen_on_gt,
+                                          const SightOfPoints& sight,
                                           const MeshComparisonOptions& options) {
   const MeshDistance rec_surface(rec.vertices, rec.faces);
   const MeshDistance gt_surface(gt.vertices, gt.faces);
   const SurfaceSamples rec_samples = SamplesOf(rec, options.num_samples, options.seed);
   const SurfaceSamples gt_samples = SamplesOf(gt, options.num_samples, options.seed + 1);
-  // One query of seen_on_gt: the GT samples, then the GT points closest to the rec samples.
-  std::vector<Eigen::Vector3d> gt_points = gt_samples.points;
-  std::vector<double> accuracy(rec_samples.points.size());
-  gt_points.resize(gt_points.size() + accuracy.size());
-  ParallelFor(0, static_cast<int>(accuracy.size()), [&](int i) {
+  const size_t num_gt = gt_samples.points.size(), num_rec = rec_samples.points.size();
+  // One query of `sight`: the GT samples, the GT points closest to the rec samples, the rec
+  // samples.
+  std::vector<Eigen::Vector3d> queries = gt_samples.points;
+  queries.resize(num_gt + 2 * num_rec);
+  std::vector<double> accuracy(num_rec);
+  ParallelFor(0, static_cast<int>(num_rec), [&](int i) {
     const MeshPoint closest = gt_surface.Closest(rec_samples.points[i]);
     accuracy[i] = closest.distance;
-    gt_points[gt_samples.points.size() + i] = closest.point;
+    queries[num_gt + i] = closest.point;
+    queries[num_gt + num_rec + i] = rec_samples.points[i];
   });
-  const std::vector<bool> seen = seen_on_gt(gt_points);
-  HR_CHECK(seen.size() == gt_points.size(), "CompareMeshesBySight: seen_on_gt's answer size");
-  const std::vector<bool> gt_seen(seen.begin(), seen.begin() + gt_samples.points.size());
-  const std::vector<bool> rec_seen(seen.begin() + gt_samples.points.size(), seen.end());
+  const std::vector<PointSight> seen = sight(queries);
+  HR_CHECK(seen.size() == queries.size(), "CompareMeshesBySight: sight's answer size");
+  constexpr int kMinViews = 2;
+  std::vector<bool> gt_seen(num_gt), rec_seen(num_rec);
+  for (size_t i = 0; i < num_gt; ++i) gt_seen[i] = seen[i].on_hand >= kMinViews;
+  for (size_t i = 0; i < num_rec; ++i)
+    rec_seen[i] = seen[num_gt + i].on_hand >= kMinViews ||
+                  seen[num_gt + num_rec + i].seen_through >= kMinViews;
   const std::vector<double> completeness = rec_surface.Distances(gt_samples.points);
   SightSplitComparison split;
   split.seen_gt_fraction = FractionTrue(gt_seen);
@@ -99,6 +106,7 @@ SightSplitComparison CompareMeshesBySight(const TriangleMesh& rec, const Triangl
   split.seen = Score(Where(accuracy, rec_seen, true), Where(completeness, gt_seen, true), options);
   split.unseen =
       Score(Where(accuracy, rec_seen, false), Where(completeness, gt_seen, false), options);
+  split.all = Score(accuracy, completeness, options);
   return split;
 }
 
@@ -117,10 +125,20 @@ nlohmann::json ToJson(const MeshComparison& c) {
 }
 
 nlohmann::json ToJson(const SightSplitComparison& c) {
+  auto side = [](const MeshComparison& m) {
+    nlohmann::json json = {{"missing", "no samples on this side"}};
+    if (m.accuracy_m.count > 0 && m.completeness_m.count > 0) {
+      json = ToJson(m);
+      json.erase("num_samples");
+    }
+    json["rec_samples"] = m.accuracy_m.count;
+    json["gt_samples"] = m.completeness_m.count;
+    return json;
+  };
   return {{"seen_gt_fraction", c.seen_gt_fraction},
           {"seen_rec_fraction", c.seen_rec_fraction},
-          {"seen", ToJson(c.seen)},
-          {"unseen", ToJson(c.unseen)}};
+          {"seen", side(c.seen)},
+          {"unseen", side(c.unseen)}};
 }
 
 namespace {
@@ -212,6 +230,7 @@ void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneVi
            "AddSurfaceVotes: the mask is not CV_8UC1 of the camera's size");
   votes->hand.resize(points.size(), 0);
   votes->background.resize(points.size(), 0);
+  votes->through.resize(points.size(), 0);
   for (size_t i = 0; i < points.size(); ++i) {
     Eigen::Vector2d px;
     double z = 0;
@@ -219,7 +238,9 @@ void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneVi
     const int col = static_cast<int>(std::floor(px.x())), row = static_cast<int>(std::floor(px.y()));
     if (col < 0 || row < 0 || col >= view.camera.width || row >= view.camera.height) continue;
     const float depth = view.depth.data[view.depth.Index(row, col)];
-    if (!(depth > 0) || std::abs(z - depth) > tolerance_m) continue;
+    if (!(depth > 0)) continue;
+    if (depth - z > tolerance_m) ++votes->through[i];
+    if (std::abs(z - depth) > tolerance_m) continue;
     ++(view.mask.at<uint8_t>(row, col) ? votes->hand : votes->background)[i];
   }
 }
@@ -231,10 +252,10 @@ std::vector<bool> SeenAsBackground(const SurfaceVotes& votes) {
   return background;
 }
 
-std::vector<bool> SeenAsHand(const SurfaceVotes& votes, int min_views) {
-  std::vector<bool> hand(votes.hand.size());
-  for (size_t i = 0; i < hand.size(); ++i) hand[i] = votes.hand[i] >= min_views;
-  return hand;
+std::vector<PointSight> SightOf(const SurfaceVotes& votes) {
+  std::vector<PointSight> sight(votes.hand.size());
+  for (size_t i = 0; i < sight.size(); ++i) sight[i] = {votes.hand[i], votes.through[i]};
+  return sight;
 }
 
 nlohmann::json ToJson(const CloudComparison& c) {

@@ -54,38 +54,54 @@ TEST(CompareMeshes, MissingHalfHalvesTheCompleteness) {
   EXPECT_NEAR(json["hausdorff_mm"].get<double>(), 1000 * c.hausdorff_m, 1e-9);
 }
 
-// The GT's upper half is seen; the reconstruction's lower half lies 1 % of the radius outside it.
-TEST(CompareMeshesBySight, SplitsTheErrorsByWhatThePhotosShow) {
+// What views from above would show of the unit sphere: its upper half lies on the hand in two
+// views; they see through the space below z = -1.2 (the sphere's shadow is left out for brevity).
+std::vector<PointSight> UpperHalfSeen(const std::vector<Eigen::Vector3d>& points) {
+  std::vector<PointSight> sight;
+  for (const Eigen::Vector3d& p : points) {
+    const bool on_upper_half = std::abs(p.norm() - 1) < 1e-3 && p.z() > 0;
+    sight.push_back({on_upper_half ? 2 : 0, p.z() < -1.2 ? 2 : 0});
+  }
+  return sight;
+}
+
+// The reconstruction's lower half lies 1 % of the radius outside the GT's; two blobs (0.2 wide)
+// float 0.4-0.6 away, one over the seen top (classed by its closest GT point) and one in the
+// space the views see through below (classed by itself). Both count against the seen side.
+TEST(CompareMeshesBySight, SplitsTheErrorsByWhatTheViewsShow) {
   const TriangleMesh gt = Icosphere(5, 1.0);
-  TriangleMesh rec = gt;
-  for (Eigen::Vector3f& v : rec.vertices)
+  TriangleMesh sphere = gt;
+  for (Eigen::Vector3f& v : sphere.vertices)
     if (v.z() < 0) v *= 1.01f;
-  const SeenOnGt upper_half = [](const std::vector<Eigen::Vector3d>& points) {
-    std::vector<bool> seen;
-    for (const Eigen::Vector3d& p : points) seen.push_back(p.z() > 0);
-    return seen;
-  };
-  const SightSplitComparison c = CompareMeshesBySight(rec, gt, upper_half, Options(50000, {0.005}));
+  const TriangleMesh rec =
+      testing::Merged({sphere, testing::Box({-0.1, -0.1, 1.4}, {0.1, 0.1, 1.6}),
+                       testing::Box({-0.1, -0.1, -1.6}, {0.1, 0.1, -1.4})});
+  const SightSplitComparison c =
+      CompareMeshesBySight(rec, gt, UpperHalfSeen, Options(50000, {0.005}));
   EXPECT_NEAR(c.seen_gt_fraction, 0.5, 0.02);
-  EXPECT_NEAR(c.seen_rec_fraction, 0.5, 0.02);
-  // Only faces that cross the equator are off on the seen side.
-  EXPECT_LT(c.seen.accuracy_m.mean, 3e-4);
-  EXPECT_LT(c.seen.completeness_m.mean, 3e-4);
-  EXPECT_GT(c.seen.scores[0].fscore, 0.98);
+  // The blobs are 2 x 0.24 of the reconstruction's 4 pi + 0.48 area.
+  EXPECT_NEAR(c.seen_rec_fraction, (2 * M_PI + 0.48) / (4 * M_PI + 0.48), 0.02);
+  // The blobs' far corners, (+-0.1, +-0.1, +-1.6), are the farthest from the sphere.
+  EXPECT_NEAR(c.seen.accuracy_m.max, std::sqrt(0.02 + 1.6 * 1.6) - 1, 0.01);
+  EXPECT_LT(c.seen.completeness_m.mean, 3e-4);  // only faces across the equator are off
   EXPECT_NEAR(c.unseen.accuracy_m.median, 0.01, 5e-4);
+  EXPECT_LT(c.unseen.accuracy_m.max, 0.02);  // no blob on the unseen side
   EXPECT_NEAR(c.unseen.completeness_m.median, 0.01, 5e-4);
   EXPECT_LT(c.unseen.scores[0].fscore, 0.05);
+  EXPECT_EQ(ToJson(c.all), ToJson(CompareMeshes(rec, gt, Options(50000, {0.005}))));
   const nlohmann::json json = ToJson(c);
   EXPECT_NEAR(json["unseen"]["accuracy_mm"]["median_mm"].get<double>(), 10, 0.5);
-  EXPECT_NEAR(json["seen_gt_fraction"].get<double>(), c.seen_gt_fraction, 1e-12);
-  // Seen everywhere, the seen side is the whole comparison.
-  const SeenOnGt everywhere = [](const std::vector<Eigen::Vector3d>& points) {
-    return std::vector<bool>(points.size(), true);
+  EXPECT_EQ(json["seen"]["rec_samples"].get<size_t>() + json["unseen"]["rec_samples"].get<size_t>(),
+            50000u);
+  EXPECT_FALSE(json["seen"].contains("num_samples"));
+  // Nothing seen: the seen side has no samples and says so.
+  const SightOfPoints blind = [](const std::vector<Eigen::Vector3d>& points) {
+    return std::vector<PointSight>(points.size());
   };
-  const SightSplitComparison all =
-      CompareMeshesBySight(rec, gt, everywhere, Options(5000, {0.005}));
-  EXPECT_EQ(ToJson(all.seen), ToJson(CompareMeshes(rec, gt, Options(5000, {0.005}))));
-  EXPECT_EQ(all.unseen.accuracy_m.count, 0u);
+  const nlohmann::json none = ToJson(CompareMeshesBySight(rec, gt, blind, Options(5000, {0.005})));
+  EXPECT_TRUE(none["seen"].contains("missing"));
+  EXPECT_EQ(none["seen"]["gt_samples"].get<size_t>(), 0u);
+  EXPECT_EQ(none["unseen"]["gt_samples"].get<size_t>(), 5000u);
 }
 
 TEST(CompareMeshes, IsDeterministic) {
@@ -247,13 +263,15 @@ TEST(SurfaceVotes, TheTableBesideTheHandIsBackgroundFloatersAreNot) {
   EXPECT_EQ(votes.background, (std::vector<int>{2, 0, 0, 0, 2}));
   EXPECT_EQ(votes.hand, (std::vector<int>{0, 2, 0, 0, 0}));
   EXPECT_EQ(SeenAsBackground(votes), (std::vector<bool>{true, false, false, false, true}));
-  EXPECT_EQ(SeenAsHand(votes), (std::vector<bool>{false, true, false, false, false}));
+  // The views see through the floater above the table and through nothing else.
+  EXPECT_EQ(votes.through, (std::vector<int>{0, 0, 2, 0, 0}));
+  const std::vector<PointSight> sight = SightOf(votes);
+  EXPECT_EQ(sight[1].on_hand, 2);
+  EXPECT_EQ(sight[2].seen_through, 2);
   // One view is not enough to call a point background.
   SurfaceVotes one;
   AddSurfaceVotes(points, BlockOnTable({0.03, 0, 0.5}), 1.5e-3, &one);
   EXPECT_EQ(SeenAsBackground(one), std::vector<bool>(points.size(), false));
-  EXPECT_EQ(SeenAsHand(one), std::vector<bool>(points.size(), false));
-  EXPECT_EQ(SeenAsHand(one, 1), (std::vector<bool>{false, true, false, false, false}));
 }
 
 }  // namespace

@@ -25,8 +25,9 @@
 //   mesh        (mesh): see ToJson(MeshComparison), plus "topology": ToJson(MeshTopology),
 //               "finger_separation": ToJson(FingerSeparation) (eval/finger_separation.h),
 //               "wrist_cut" (how the segment stage's cut was applied), "file" (the mesh
-//               evaluated) and "by_sight": ToJson(SightSplitComparison), the comparison split
-//               into the GT surface seen in 2 or more GT views (SeenAsHand) and the rest
+//               evaluated) and "by_sight": ToJson(SightSplitComparison) plus views and
+//               on_surface_mm, the comparison split by what the GT views show (see
+//               CompareMeshesBySight), or {"missing"} when the GT has no depth maps and masks
 //   keypoints2d (undistort, keypoints2d): see Keypoints2dToJson in eval/keypoint2d_metrics.h
 //   joints      (keypoints3d): see ToJson(JointMetrics) in eval/joint_metrics.h, plus "source",
 //               "handedness" (left/right) and "handedness_correct" (against gt/joints.json)

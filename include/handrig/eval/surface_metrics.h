@@ -41,21 +41,28 @@ struct MeshComparison {
 MeshComparison CompareMeshes(const TriangleMesh& rec, const TriangleMesh& gt,
                              const MeshComparisonOptions& options = {});
 
-// For points on the GT hand surface (GT frame), whether the photos show each one.
-using SeenOnGt = std::function<std::vector<bool>(const std::vector<Eigen::Vector3d>&)>;
+// What the GT views show at a point (GT frame): in how many views it lies on the hand's surface,
+// and in how many the view looks through it at the scene farther behind (it is empty space).
+struct PointSight {
+  int on_hand = 0, seen_through = 0;
+};
+using SightOfPoints =
+    std::function<std::vector<PointSight>(const std::vector<Eigen::Vector3d>& points)>;
 
-// CompareMeshes split by what the photos show. `seen` compares the GT samples that `seen_on_gt`
-// marks with the reconstructed samples whose closest GT point it marks; `unseen` the others. A
-// capture of a hand on a table never shows the palm's underside or the fingers' pads: there the
-// reconstruction can only guess, and `seen` tells how well it does where the photos hold the
-// answer. Statistics of an empty side are 0.
+// CompareMeshes split by what the views show, in one pass. A GT sample is seen when it lies on
+// the hand in 2 or more views. A reconstructed sample is seen when its closest GT point is, or
+// when 2 or more views look through it: the views held the answer there (a web between fingers
+// that the views see through counts against the seen side). `seen` compares those samples,
+// `unseen` the others: a hand on a table is never shown from below, and there the surface can
+// only be guessed. Two views are what stereo needs at the least, not a guarantee (grazing angles,
+// short baselines). A side without samples has counts 0 (ToJson: "missing").
 struct SightSplitComparison {
   double seen_gt_fraction = 0;   // of the GT samples
   double seen_rec_fraction = 0;  // of the reconstructed samples
-  MeshComparison seen, unseen;
+  MeshComparison all, seen, unseen;
 };
 SightSplitComparison CompareMeshesBySight(const TriangleMesh& rec, const TriangleMesh& gt,
-                                          const SeenOnGt& seen_on_gt,
+                                          const SightOfPoints& sight,
                                           const MeshComparisonOptions& options = {});
 
 // The faces whose centroid lies more than `margin` on the positive side of the plane
@@ -68,7 +75,9 @@ TriangleMesh FacesAbovePlane(const TriangleMesh& mesh, const Eigen::Vector3d& no
 // hausdorff_mm, and per threshold T (as "1mm", "2mm", "0.5mm"): completeness_<T> (= recall),
 // fscore_<T> {precision, recall, fscore}.
 nlohmann::json ToJson(const MeshComparison& comparison);
-// Keys: seen_gt_fraction, seen_rec_fraction, seen {as MeshComparison}, unseen {same}.
+// Keys: seen_gt_fraction, seen_rec_fraction, seen and unseen: {rec_samples, gt_samples, and the
+// keys of a MeshComparison without num_samples}, or {rec_samples, gt_samples, missing} when one
+// of the counts is 0. (`all` is ToJson(MeshComparison), reported on its own.)
 nlohmann::json ToJson(const SightSplitComparison& comparison);
 
 struct MeshTopology {
@@ -121,9 +130,10 @@ struct GtSceneView {
 };
 
 // Per point, the GT views in which it lies on the GT scene surface (|z - depth| <= tolerance_m
-// at its pixel), inside the hand mask (hand) or outside it (background).
+// at its pixel), inside the hand mask (hand) or outside it (background), and those whose scene
+// lies farther than tolerance_m behind it (through: the view sees through the point).
 struct SurfaceVotes {
-  std::vector<int> hand, background;
+  std::vector<int> hand, background, through;
 };
 void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneView& view,
                      double tolerance_m, SurfaceVotes* votes);
@@ -131,8 +141,8 @@ void AddSurfaceVotes(const std::vector<Eigen::Vector3d>& points, const GtSceneVi
 // on the surface outside the hand mask in at least two views and in more views than inside it.
 // Points that no view puts on a surface (floaters, errors) are not background: they count.
 std::vector<bool> SeenAsBackground(const SurfaceVotes& votes);
-// The points on the hand's surface in at least `min_views` views (two: what stereo needs).
-std::vector<bool> SeenAsHand(const SurfaceVotes& votes, int min_views = 2);
+// Per point, votes.hand and votes.through.
+std::vector<PointSight> SightOf(const SurfaceVotes& votes);
 
 // Keys: num_points, num_near_hand, near_hand_mm, mean_mm, median_mm, p95_mm, max_mm, within_1mm,
 // within_2mm.
