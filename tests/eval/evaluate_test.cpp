@@ -223,6 +223,15 @@ TEST(EvaluateWorkspace, PerfectReconstructionUnderASimilarityHasZeroError) {
   EXPECT_EQ(mesh["completeness_2mm"].get<double>(), 1.0);
   EXPECT_EQ(mesh["topology"]["watertight"], true);
   EXPECT_EQ(mesh["topology"]["num_components"], 1);
+  // The cameras stand 23-35 degrees above the ball's centre: its bottom is in no view.
+  const json& sight = mesh["by_sight"];
+  EXPECT_EQ(sight["views"], 12);
+  EXPECT_GT(sight["seen_gt_fraction"].get<double>(), 0.3);
+  EXPECT_LT(sight["seen_gt_fraction"].get<double>(), 0.9);
+  EXPECT_LT(sight["seen"]["accuracy_mm"]["max_mm"].get<double>(), 1e-3);
+  EXPECT_EQ(
+      sight["seen"]["rec_samples"].get<size_t>() + sight["unseen"]["rec_samples"].get<size_t>(),
+      mesh["num_samples"].get<size_t>());
 
   const json& joints = report["joints"];
   EXPECT_LT(joints["mpjpe_mm"].get<double>(), 1e-4);
@@ -255,6 +264,16 @@ TEST(EvaluateWorkspace, MissingStagesAreReportedAsMissingNotZero) {
   const json none = EvaluateWorkspace(f.ws, f.gt);
   EXPECT_EQ(none["sfm"], json({{"missing", "sfm stage not done"}}));
   EXPECT_EQ(none["mesh"], json({{"missing", "sfm stage not done"}}));
+}
+
+TEST(EvaluateWorkspace, WithoutGtDepthMapsTheMeshIsNotSplitBySight) {
+  Fixture f("eval_no_gt_depth");
+  f.WritePerfectWorkspace();
+  f.WriteManifest(kAllDone);
+  fs::remove_all(f.gt / "depth");
+  const json mesh = EvaluateWorkspace(f.ws, f.gt, {}, {"mesh"})["mesh"];
+  EXPECT_LT(mesh["accuracy_mm"]["max_mm"].get<double>(), 1e-3);
+  EXPECT_TRUE(mesh["by_sight"].contains("missing")) << mesh["by_sight"];
 }
 
 TEST(EvaluateWorkspace, OnlyTheNamedSectionsAreEvaluated) {
