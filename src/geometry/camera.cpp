@@ -187,4 +187,29 @@ bool ProjectWorldPoint(const Camera& camera, const Rigid3d& cam_from_world,
   return true;
 }
 
+PointProjector::PointProjector(const Camera& camera, const Rigid3d& cam_from_world)
+    : camera_(camera),
+      rotation_(cam_from_world.rotation.toRotationMatrix()),
+      translation_(cam_from_world.translation) {
+  CheckParams(camera);
+  const ParamLayout layout = LayoutOf(camera.model);
+  fx_ = camera.params[layout.fx];
+  fy_ = camera.params[layout.fy];
+  cx_ = camera.params[layout.cx];
+  cy_ = camera.params[layout.cy];
+  distorted_ = std::any_of(camera.params.begin() + layout.distortion, camera.params.end(),
+                           [](double k) { return k != 0; });
+}
+
+bool PointProjector::Project(const Eigen::Vector3d& world_point, Eigen::Vector2d* pixel,
+                             double* depth) const {
+  const Eigen::Vector3d in_camera = rotation_ * world_point + translation_;
+  if (depth) *depth = in_camera.z();
+  if (in_camera.z() <= 0) return false;
+  Eigen::Vector2d uv = in_camera.hnormalized();
+  if (distorted_) uv += DistortionOffset(camera_, uv);
+  *pixel = {fx_ * uv.x() + cx_, fy_ * uv.y() + cy_};
+  return true;
+}
+
 }  // namespace handrig

@@ -16,22 +16,22 @@ bool HasValidDepth(const FloatMap& depth) {
 }
 
 // Map coordinates (pixel centres at integers) of a world point, and its z-depth.
-bool ToMap(const Camera& camera, const Rigid3d& cam_from_world, double sx, double sy,
-           const Eigen::Vector3d& p, Eigen::Vector2d* xy, double* z) {
+bool ToMap(const PointProjector& projector, double sx, double sy, const Eigen::Vector3d& p,
+           Eigen::Vector2d* xy, double* z) {
   Eigen::Vector2d px;
-  if (!ProjectWorldPoint(camera, cam_from_world, p, &px, z)) return false;
+  if (!projector.Project(p, &px, z)) return false;
   *xy = {px.x() * sx - 0.5, px.y() * sy - 0.5};
   return true;
 }
 
 // Discs of `radius` (model units) at the samples, nearest depth wins (a z-buffer of the hand).
 void SplatSamples(const std::vector<Eigen::Vector3d>& samples, double radius, const Camera& camera,
-                  const Rigid3d& cam_from_world, double sx, double sy, FloatMap* depth) {
+                  const PointProjector& projector, double sx, double sy, FloatMap* depth) {
   const double focal = 0.5 * (FocalLengthX(camera) * sx + FocalLengthY(camera) * sy);
   for (const Eigen::Vector3d& p : samples) {
     Eigen::Vector2d xy;
     double z = 0;
-    if (!ToMap(camera, cam_from_world, sx, sy, p, &xy, &z)) continue;
+    if (!ToMap(projector, sx, sy, p, &xy, &z)) continue;
     const double r = std::max(0.5, radius * focal / z);
     const int c0 = std::max(0, static_cast<int>(std::ceil(xy.x() - r))),
               c1 = std::min(depth->width - 1, static_cast<int>(std::floor(xy.x() + r))),
@@ -53,29 +53,26 @@ FreeSpace::FreeSpace(const std::vector<MeshView>& views,
                      int min_views, double margin)
     : min_views_(min_views), margin_(margin) {
   HR_CHECK(min_views >= 1 && min_views <= 16);
+  std::vector<const Camera*> cameras;
   for (const MeshView& in : views) {
     if (in.depth.width == 0 || in.depth.height == 0) continue;
     HR_CHECK(in.depth.channels == 1);
     if (!HasValidDepth(in.depth)) continue;
-    View v;
-    v.camera = in.camera;
-    v.cam_from_world = in.cam_from_world;
-    v.depth = in.depth;
-    v.scale_x = static_cast<double>(in.depth.width) / in.camera.width;
-    v.scale_y = static_cast<double>(in.depth.height) / in.camera.height;
-    views_.push_back(std::move(v));
+    cameras.push_back(&in.camera);
+    views_.push_back({PointProjector(in.camera, in.cam_from_world), in.depth,
+                      static_cast<double>(in.depth.width) / in.camera.width,
+                      static_cast<double>(in.depth.height) / in.camera.height});
   }
   ParallelFor(0, static_cast<int>(views_.size()), [&](int i) {
     View& v = views_[i];
-    SplatSamples(samples, splat_radius, v.camera, v.cam_from_world, v.scale_x, v.scale_y,
-                 &v.depth);
+    SplatSamples(samples, splat_radius, *cameras[i], v.projector, v.scale_x, v.scale_y, &v.depth);
   });
 }
 
 bool FreeSpace::ViewEvidence(const View& v, const Eigen::Vector3d& p, double* evidence) const {
   Eigen::Vector2d xy;
   double z = 0;
-  if (!ToMap(v.camera, v.cam_from_world, v.scale_x, v.scale_y, p, &xy, &z)) return false;
+  if (!ToMap(v.projector, v.scale_x, v.scale_y, p, &xy, &z)) return false;
   // The 2x2 map pixels around p's position.
   const double x = xy.x(), y = xy.y();
   const FloatMap& map = v.depth;

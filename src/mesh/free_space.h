@@ -39,8 +39,7 @@ class FreeSpace {
 
  private:
   struct View {
-    Camera camera;
-    Rigid3d cam_from_world;
+    PointProjector projector;
     FloatMap depth;                   // MeshView::depth with the samples splatted in
     double scale_x = 1, scale_y = 1;  // map pixels per camera pixel
   };

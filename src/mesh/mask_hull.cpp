@@ -44,15 +44,9 @@ MaskHull::MaskHull(const std::vector<MeshView>& views, int min_views, const Wris
                       std::to_string(in.camera.width) + "x" + std::to_string(in.camera.height),
                   "re-run the segment stage");
     if (cv::countNonZero(in.mask) == 0) continue;  // no hand in this view: it carves nothing
-    View v;
-    v.camera = in.camera;
-    v.cam_from_world = in.cam_from_world;
-    v.focal = 0.5 * (FocalLengthX(in.camera) + FocalLengthY(in.camera));
-    v.width = in.mask.cols;
-    v.height = in.mask.rows;
-    v.sdf = SignedDistancePx(in.mask);
-    v.centre = CameraCenter(in.cam_from_world);
-    views_.push_back(std::move(v));
+    views_.push_back({PointProjector(in.camera, in.cam_from_world),
+                      0.5 * (FocalLengthX(in.camera) + FocalLengthY(in.camera)), in.mask.cols,
+                      in.mask.rows, SignedDistancePx(in.mask), CameraCenter(in.cam_from_world)});
   }
 }
 
@@ -60,7 +54,7 @@ double MaskHull::ViewDistance(const View& v, const Eigen::Vector3d& p, bool* see
   Eigen::Vector2d px;
   double depth = 0;
   *seen = false;
-  if (!ProjectWorldPoint(v.camera, v.cam_from_world, p, &px, &depth)) return 0;
+  if (!v.projector.Project(p, &px, &depth)) return 0;
   // Bilinear between pixel centres (at +0.5).
   const double x = px.x() - 0.5, y = px.y() - 0.5;
   if (!(x >= 0 && y >= 0 && x <= v.width - 1 && y <= v.height - 1)) return 0;

@@ -32,8 +32,7 @@ class MaskHull {
 
  private:
   struct View {
-    Camera camera;
-    Rigid3d cam_from_world;
+    PointProjector projector;
     double focal = 1;  // px, mean of fx and fy
     int width = 0, height = 0;
     std::vector<float> sdf;  // px, row-major, > 0 outside the mask

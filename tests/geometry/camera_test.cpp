@@ -87,5 +87,30 @@ TEST(Camera, ProjectWorldPointRejectsPointsBehind) {
   EXPECT_NEAR(pixel.x(), 320, 1e-12);
 }
 
+TEST(Camera, PointProjectorGivesProjectWorldPointsPixelsForEveryModel) {
+  const Eigen::Vector3d eye(0.3, -0.8, 0.5), target(0.02, 0.05, 0);
+  const Rigid3d cam_from_world = LookAt(eye, target, Eigen::Vector3d::UnitZ());
+  std::vector<Eigen::Vector3d> points = {eye + (eye - target), eye - Eigen::Vector3d(0, 0, 2)};
+  for (double x = -0.1; x <= 0.1; x += 0.05)
+    for (double y = -0.1; y <= 0.1; y += 0.05) points.emplace_back(x, y, 0.04);
+  for (const Camera& camera : TestCameras()) {
+    const PointProjector projector(camera, cam_from_world);
+    int behind = 0;
+    for (const Eigen::Vector3d& p : points) {
+      Eigen::Vector2d expected, pixel;
+      double expected_depth = 0, depth = 0;
+      const bool in_front =
+          ProjectWorldPoint(camera, cam_from_world, p, &expected, &expected_depth);
+      ASSERT_EQ(projector.Project(p, &pixel, &depth), in_front);
+      EXPECT_NEAR(depth, expected_depth, 1e-12);
+      behind += !in_front;
+      if (in_front) {
+        EXPECT_NEAR((pixel - expected).norm(), 0, 1e-9) << CameraModelName(camera.model);
+      }
+    }
+    EXPECT_EQ(behind, 1);  // the point behind the eye; the one below it is in view
+  }
+}
+
 }  // namespace
 }  // namespace handrig

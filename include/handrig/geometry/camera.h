@@ -61,4 +61,20 @@ bool ProjectWorldPoint(const Camera& camera, const Rigid3d& cam_from_world,
                        const Eigen::Vector3d& world_point, Eigen::Vector2d* pixel,
                        double* depth = nullptr);
 
+// ProjectWorldPoint for many points through one camera (the mesher asks every view about every
+// grid point): the pose's rotation as a matrix and the intrinsics unpacked once. The same pixels
+// as ProjectWorldPoint up to rounding (the rotation is applied as a matrix, not a quaternion).
+class PointProjector {
+ public:
+  PointProjector(const Camera& camera, const Rigid3d& cam_from_world);
+  bool Project(const Eigen::Vector3d& world_point, Eigen::Vector2d* pixel, double* depth) const;
+
+ private:
+  Camera camera_;  // for the distortion, when the model has any
+  bool distorted_ = false;
+  Eigen::Matrix3d rotation_;
+  Eigen::Vector3d translation_;
+  double fx_ = 1, fy_ = 1, cx_ = 0, cy_ = 0;
+};
+
 }  // namespace handrig
