@@ -25,6 +25,7 @@ mvs:
 mesh:
   tube_prior: true          # fingers as fitted tubes bound the unseen space under them (see mesh.h)
   tube_margin_mm: 1.5       # the tube prior carves beyond the fitted radius plus this
+  tube_cleft_width_mm: 1.5  # ... and a cleft this wide between fingers closer than two margins
   palm_prior: true          # the unseen palm is no thicker than a bound (see mesh.h)
   palm_max_thickness: 0.65  # ... that bound over the index-pinky MCP span (adults ~0.5)
   palm_thickness: 0.5       # photographed from above: the unseen underside's estimate, likewise

@@ -233,6 +233,9 @@ struct HandBound {
   // finger's surface as its circle fit sees it, but mostly a depth edge bleeding into the gap
   // between two fingers, and must not keep the gap filled (tests/mesh/tube_prior_test).
   const NearSamples* seen_by_tube = nullptr;
+  // The cleft between two fingers is held back only by a sample inside it (within half its width):
+  // the fingers' seen sides next to it are not in its way.
+  const NearSamples* seen_in_cleft = nullptr;
   Eigen::AlignedBox3d box;
 
   double operator()(const Eigen::Vector3d& p, BoundTerm* term = nullptr) const {
@@ -256,7 +259,9 @@ struct HandBound {
       const double f =
           free_space && !near_sample ? free_space->SignedDistance(p) : mesh_internal::kNotCarved;
       const double u =
-          tube && !near_tube_sample ? tube->SignedDistance(p) : mesh_internal::kNotCarved;
+          std::max(tube && !near_tube_sample ? tube->SignedDistance(p) : mesh_internal::kNotCarved,
+                   tube && seen_in_cleft && !seen_in_cleft->Any(p) ? tube->CleftDistance(p)
+                                                                   : mesh_internal::kNotCarved);
       const double m = palm && !near_sample ? palm->SignedDistance(p) : mesh_internal::kNotCarved;
       // The deepest carving term names the carve; on a tie the first listed.
       const std::array<std::pair<double, BoundTerm>, 4> carving = {{{m, BoundTerm::kPalm},
@@ -433,6 +438,7 @@ mesh_internal::TubePrior MakeTubePrior(const std::vector<std::optional<Eigen::Ve
   // the MCP joints and biases the proximal bones' fits (tests/mesh/tube_prior_test).
   params.inlier = 1.6 * mm;
   params.min_arc_deg = options.tube_min_arc_deg;
+  params.cleft_width = options.tube_cleft_width_mm * mm;
   mesh_internal::TubePrior tube(joints, samples.points, samples.normals, params);
   std::string skipped;
   for (const mesh_internal::TubeFit& f : tube.fits()) {
@@ -608,7 +614,7 @@ struct BoundParts {
   std::optional<mesh_internal::TubePrior> tube;
   std::optional<mesh_internal::PalmPrior> palm;
   std::vector<Eigen::Vector3d> tube_samples;  // the samples inside the fitted tubes
-  std::optional<NearSamples> seen, seen_by_tube;
+  std::optional<NearSamples> seen, seen_by_tube, seen_in_cleft;
   HandBound bound;
 };
 
@@ -674,6 +680,10 @@ void BuildBound(const MeshInput& in, const MeshOptions& options, double mm, Samp
     summary->tube_outside_samples = samples->points.size() - parts->tube_samples.size();
     parts->seen_by_tube.emplace(parts->tube_samples, 2 * spacing);
     bound.seen_by_tube = &*parts->seen_by_tube;
+    if (options.tube_cleft_width_mm > 0) {
+      parts->seen_in_cleft.emplace(samples->points, 0.5 * options.tube_cleft_width_mm * mm);
+      bound.seen_in_cleft = &*parts->seen_in_cleft;
+    }
   }
   for (const auto& p : samples->points) bound.box.extend(p);
   bound.box.min().array() -= 10 * spacing;

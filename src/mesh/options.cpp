@@ -26,6 +26,8 @@ void MeshOptions::Describe(Fields& f) {
   f("tube_prior", tube_prior,
     "unseen space under a finger outside its fitted tube is not hand (needs keypoints3d)");
   f("tube_margin_mm", tube_margin_mm, "tube prior: carve beyond the fitted radius plus this, mm");
+  f("tube_cleft_width_mm", tube_cleft_width_mm,
+    "tube prior: the cleft between neighbouring fingers closer than two margins, mm (0: none)");
   f("tube_max_rms_mm", tube_max_rms_mm,
     "tube prior: a bone whose circle-fit inliers (within 1.6 mm) have a larger RMS is skipped, "
     "mm (0.92: spread evenly over that band)");
@@ -67,6 +69,8 @@ void MeshOptions::Check() const {
   Require(freespace_depth_downsample >= 1 && freespace_depth_downsample <= 8,
           "mesh.freespace_depth_downsample", "in [1, 8]");
   Require(tube_margin_mm >= 0 && tube_margin_mm <= 10, "mesh.tube_margin_mm", "in [0, 10]");
+  Require(tube_cleft_width_mm >= 0 && tube_cleft_width_mm <= 5, "mesh.tube_cleft_width_mm",
+          "in [0, 5]");
   Require(tube_max_rms_mm > 0 && tube_max_rms_mm < 1.6, "mesh.tube_max_rms_mm",
           "in (0, 1.6) (the fit's inlier distance)");
   Require(tube_min_arc_deg >= 30 && tube_min_arc_deg <= 360, "mesh.tube_min_arc_deg",

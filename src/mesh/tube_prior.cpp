@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <random>
@@ -260,6 +261,52 @@ double TubePrior::SignedDistance(const Eigen::Vector3d& p) const {
   }
   const int fit = parts_[nearest].fit;
   return fit >= 0 && (digits >> fits_[fit].digit) & 1 ? best : kNotCarved;
+}
+
+double TubePrior::CleftDistance(const Eigen::Vector3d& p) const {
+  // The interdigital webs reach about a third along the proximal phalanges (dorsally less):
+  // nearer the knuckles the fingers are joined.
+  constexpr double kWebFraction = 0.4;
+  const double half_width = 0.5 * params_.cleft_width;
+  if (half_width <= 0) return kNotCarved;
+  // Per digit: p's distance to the surface of its nearest used tube whose slab holds p.
+  std::array<double, 5> surface;
+  surface.fill(std::numeric_limits<double>::infinity());
+  for (const Segment& seg : parts_) {
+    if (seg.fit < 0) continue;
+    const TubeFit& f = fits_[seg.fit];
+    const Eigen::Vector3d x = p - f.a;
+    const double t = x.dot(f.u) / f.length;
+    if (t < (f.bone == 0 ? kWebFraction : 0) || t > 1) continue;
+    const Eigen::Vector2d c = f.c0 + t * f.c1;
+    const double rho = (Eigen::Vector2d(f.e1.dot(x), f.e2.dot(x)) - c).norm();
+    surface[f.digit] = std::min(surface[f.digit], rho - f.radius);
+  }
+  int pair = -1;  // the first digit of the neighbouring pair whose cleft holds p
+  double off_halfway = 0;
+  for (int a = 1; a + 1 < 5; ++a) {
+    const double sa = surface[a], sb = surface[a + 1];
+    if (!std::isfinite(sa) || !std::isfinite(sb)) continue;
+    if (std::max(sa, sb) > params_.margin + half_width) continue;  // a wide gap, or off the cleft
+    const double off = 0.5 * std::abs(sa - sb);
+    if (off < 2 * half_width && (pair < 0 || off < off_halfway)) {
+      pair = a;
+      off_halfway = off;
+    }
+  }
+  if (pair < 0) return kNotCarved;
+  size_t nearest = 0;
+  double nearest_distance = std::numeric_limits<double>::infinity();
+  for (size_t s = 0; s < parts_.size(); ++s) {
+    const double d = SegmentDistance(p, parts_[s].a, parts_[s].b);
+    if (d < nearest_distance) {
+      nearest_distance = d;
+      nearest = s;
+    }
+  }
+  const int fit = parts_[nearest].fit;
+  if (fit < 0 || (fits_[fit].digit != pair && fits_[fit].digit != pair + 1)) return kNotCarved;
+  return half_width - off_halfway;
 }
 
 }  // namespace handrig::mesh_internal

@@ -41,6 +41,7 @@ struct TubeParams {
   double inlier = 0;                      // circle-fit inlier distance (RANSAC, arc, RMS)
   double min_arc_deg = 120;               // the inliers must cover this arc about the axis
   int min_samples = 30;
+  double cleft_width = 0;  // model units: the cleft between neighbouring fingers; 0: none
 };
 
 struct TubeFit {
@@ -71,6 +72,17 @@ class TubePrior {
             const std::vector<Eigen::Vector3d>& normals, const TubeParams& params);
 
   double SignedDistance(const Eigen::Vector3d& p) const;  // thread-compatible
+
+  // The cleft between two neighbouring fingers (index..pinky) that lie closer together than two
+  // tube margins, where SignedDistance leaves the gap filled (the tubes, fitted to the backs of
+  // the fingers, are extrapolated sideways and often overlap): a slab cleft_width wide about the
+  // surface halfway between the two tubes (where p's distances to both tube surfaces are equal),
+  // within a margin plus half the width of both surfaces, in the slabs of used tubes of both
+  // fingers, distal to the web (the proximal bones' first kWebFraction), where the skeleton part
+  // nearest to p is a bone of one of them. > 0 inside the slab (half the width minus p's distance
+  // to the halfway surface), falling to -cleft_width / 2 at twice that distance; kNotCarved
+  // elsewhere or when cleft_width is 0. The mesher applies it only where no sample is near.
+  double CleftDistance(const Eigen::Vector3d& p) const;
 
   const std::vector<TubeFit>& fits() const { return fits_; }  // every bone tried
   int num_used() const;

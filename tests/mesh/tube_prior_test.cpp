@@ -182,7 +182,8 @@ struct TwoFingerCase {
   std::vector<std::optional<Eigen::Vector3d>> joints;
 };
 
-TwoFingerCase MakeTwoFingers(double gap = 0.005) {
+// min_nz: the samples are where the surface normal's z is at least this.
+TwoFingerCase MakeTwoFingers(double gap = 0.005, double min_nz = -0.2) {
   TwoFingerCase c;
   c.shape.gap = gap;
   const Eigen::AlignedBox3d box(Eigen::Vector3d(-0.03, -0.08, -0.001),
@@ -197,7 +198,7 @@ TwoFingerCase MakeTwoFingers(double gap = 0.005) {
                                   .cross(c.gt.vertices[f[2]] - c.gt.vertices[f[0]])
                                   .cast<double>()
                                   .normalized();
-    if (n.z() < -0.2) continue;
+    if (n.z() < min_nz) continue;
     c.points.positions.push_back((samples.points[i] + noise(rng) * n).cast<float>());
     c.points.normals.push_back(n.cast<float>());
   }
@@ -351,6 +352,61 @@ TEST(ReconstructHandMesh, SamplesBleedingIntoTheGapDoNotJoinTheFingers) {
   EXPECT_TRUE(s.final.watertight);
   EXPECT_EQ(s.final.components, 1);
   EXPECT_EQ(s.final.genus, 0);
+}
+
+// Two fingers 2 mm apart (curled or flat fingers side by side: bench curl50's and flat25L's gaps
+// between the proximal phalanges are 1-3 mm), seen only from above down to n.z = 0.3 (an arc of
+// ~145 degrees: the facing sides are never seen). The tubes, within a margin of each other,
+// leave the gap to Poisson, which bridges it; the cleft halfway between them opens it distal of
+// the web.
+TEST(ReconstructHandMesh, TheCleftSeparatesFingersCloserThanTwoTubeMargins) {
+  const TwoFingerCase c = MakeTwoFingers(0.002, 0.1);
+  const MeshInput input = TwoFingerInput(c);
+  MeshOptions options;
+  options.tube_cleft_width_mm = 0;
+  MeshSummary plain, cleft;
+  const TriangleMesh without = ReconstructHandMesh(input, options, &plain);
+  options.tube_cleft_width_mm = MeshOptions{}.tube_cleft_width_mm;
+  ASSERT_GT(options.tube_cleft_width_mm, 0);
+  const TriangleMesh with = ReconstructHandMesh(input, options, &cleft);
+  // Probe lines across the gap (x from -1 to 1 mm, outside the truth), along the fingers from 60 %
+  // of the way to the PIP joints (y = -20.4 mm is 40 %) to the fingertips, at the axes' height
+  // +- 4 mm: the fingers are joined there when every point of the line is inside the mesh (the
+  // tubes are fitted to what the cameras saw, so the cleft need not be at x = 0).
+  const auto joined = [&](const TriangleMesh& mesh, int* lines) {
+    const RayCaster caster(mesh.vertices, mesh.faces);
+    int closed = 0;
+    *lines = 0;
+    for (double y = -0.016; y <= kHalf; y += 0.001)
+      for (double z = kR - 0.004; z <= kR + 0.004; z += 0.001) {
+        bool open = false;
+        for (double x = -0.001; x <= 0.001 && !open; x += 0.0001) {
+          EXPECT_GT(c.shape.Distance({x, y, z}), -1e-9);
+          open = !Inside(caster, {x, y, z});
+        }
+        ++*lines;
+        closed += !open;
+      }
+    return closed;
+  };
+  int lines = 0;
+  const int joined_without = joined(without, &lines), joined_with = joined(with, &lines);
+  const CurtainResult a = Measure(c.shape, without, plain), b = Measure(c.shape, with, cleft);
+  std::printf(
+      "lines across the gap closed by the mesh: %d of %d without the cleft, %d with it; along the "
+      "fingers mean %.2f / %.2f mm, max %.2f / %.2f mm; genus %d / %d\n",
+      joined_without, lines, joined_with, a.mean_mm, b.mean_mm, a.max_mm, b.max_mm,
+      plain.final.genus, cleft.final.genus);
+  for (const auto& t : cleft.tube_bones)
+    std::printf("  %s: r %.2f mm, arc %.0f deg %s\n", t.name.c_str(), t.radius_mm, t.arc_deg,
+                t.skipped.c_str());
+  EXPECT_EQ(cleft.tube_bones_used, 6);
+  EXPECT_GT(joined_without, lines / 2);
+  EXPECT_LT(joined_with, lines / 10);
+  EXPECT_LT(b.mean_mm, a.mean_mm + 0.05);
+  EXPECT_TRUE(cleft.final.watertight);
+  EXPECT_EQ(cleft.final.components, 1);
+  EXPECT_EQ(cleft.final.genus, 0);
 }
 
 }  // namespace

@@ -43,7 +43,9 @@
 //     circle fitted to the samples around the bone's axis, the axis direction from the joints;
 //     carved beyond the fitted radius + tube_margin_mm, in the bone's slab, where that finger is
 //     the nearest part of the hand; only samples within their tube's radius + margin keep the
-//     tube from carving near them), or (palm_prior, with joints) beyond the palm's plausible
+//     tube from carving near them; and between neighbouring fingers closer than two margins,
+//     which that leaves joined, a cleft tube_cleft_width_mm wide halfway between their tubes,
+//     distal of the web, held back only by a sample inside it), or (palm_prior, with joints) beyond the palm's plausible
 //     thickness from its seen side (mesh/palm_prior.h: palm_max_thickness x the index-pinky MCP
 //     span, 1.5 x that at the wrist, receding at the palm's edges and toward digits folded under
 //     it; and, when 90 % of the cameras stand on one side of the palm, below the underside of a
@@ -173,6 +175,9 @@ struct MeshOptions {
   // the fitted radius + tube_margin_mm, is not hand (the curtain under the fingers).
   bool tube_prior = true;
   double tube_margin_mm = 1.5;    // beyond the fitted radius
+  // Between two neighbouring fingers closer than two margins, a cleft this wide halfway between
+  // their tubes (mesh_internal TubePrior::CleftDistance); 0: none.
+  double tube_cleft_width_mm = 1.5;
   double tube_max_rms_mm = 0.9;   // circle fits with a larger inlier RMS are skipped (< 1.6)
   double tube_min_arc_deg = 120;  // ... or whose inliers cover less arc about the axis
   // Palm thickness prior (needs MeshInput::joints, mesh/palm_prior.h): unseen space over the
