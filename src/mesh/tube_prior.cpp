@@ -228,6 +228,19 @@ int TubePrior::num_used() const {
                                         [](const TubeFit& f) { return f.skipped.empty(); }));
 }
 
+int TubePrior::NearestPartFit(const Eigen::Vector3d& p) const {
+  size_t nearest = 0;
+  double nearest_distance = std::numeric_limits<double>::infinity();
+  for (size_t s = 0; s < parts_.size(); ++s) {
+    const double d = SegmentDistance(p, parts_[s].a, parts_[s].b);
+    if (d < nearest_distance) {
+      nearest_distance = d;
+      nearest = s;
+    }
+  }
+  return parts_[nearest].fit;
+}
+
 double TubePrior::SignedDistance(const Eigen::Vector3d& p) const {
   double best = kNotCarved;
   int digits = 0;  // bit per digit: one of its used tubes holds p in its slab
@@ -250,16 +263,7 @@ double TubePrior::SignedDistance(const Eigen::Vector3d& p) const {
   // plane the next bone's end may be nearer than the bone whose slab holds p); near the palm or
   // an unfitted bone this prior says nothing. Between two fingers' tubes either may be the
   // nearest: both said outside.
-  size_t nearest = 0;
-  double nearest_distance = std::numeric_limits<double>::infinity();
-  for (size_t s = 0; s < parts_.size(); ++s) {
-    const double d = SegmentDistance(p, parts_[s].a, parts_[s].b);
-    if (d < nearest_distance) {
-      nearest_distance = d;
-      nearest = s;
-    }
-  }
-  const int fit = parts_[nearest].fit;
+  const int fit = NearestPartFit(p);
   return fit >= 0 && (digits >> fits_[fit].digit) & 1 ? best : kNotCarved;
 }
 
@@ -295,16 +299,7 @@ double TubePrior::CleftDistance(const Eigen::Vector3d& p) const {
     }
   }
   if (pair < 0) return kNotCarved;
-  size_t nearest = 0;
-  double nearest_distance = std::numeric_limits<double>::infinity();
-  for (size_t s = 0; s < parts_.size(); ++s) {
-    const double d = SegmentDistance(p, parts_[s].a, parts_[s].b);
-    if (d < nearest_distance) {
-      nearest_distance = d;
-      nearest = s;
-    }
-  }
-  const int fit = parts_[nearest].fit;
+  const int fit = NearestPartFit(p);
   if (fit < 0 || (fits_[fit].digit != pair && fits_[fit].digit != pair + 1)) return kNotCarved;
   return half_width - off_halfway;
 }

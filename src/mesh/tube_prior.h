@@ -92,6 +92,9 @@ class TubePrior {
     Eigen::Vector3d a, b;
     int fit = -1;  // index into fits_ when it is a used tube
   };
+  // The fit of the skeleton part nearest to p (-1: not a used tube).
+  int NearestPartFit(const Eigen::Vector3d& p) const;
+
   std::vector<TubeFit> fits_;
   std::vector<Segment> parts_;  // the skeleton: every bone and the palm
   TubeParams params_;
