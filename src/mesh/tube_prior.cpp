@@ -291,7 +291,9 @@ double TubePrior::CleftDistance(const Eigen::Vector3d& p) const {
   for (int a = 1; a + 1 < 5; ++a) {
     const double sa = surface[a], sb = surface[a + 1];
     if (!std::isfinite(sa) || !std::isfinite(sb)) continue;
-    if (std::max(sa, sb) > params_.margin + half_width) continue;  // a wide gap, or off the cleft
+    // A wide gap (the tubes carve it), off the cleft, or deep inside both fingers where they cross.
+    const double reach = params_.margin + half_width;
+    if (std::max(sa, sb) > reach || std::min(sa, sb) < -reach) continue;
     const double off = 0.5 * std::abs(sa - sb);
     if (off < 2 * half_width && (pair < 0 || off < off_halfway)) {
       pair = a;

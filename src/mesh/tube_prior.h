@@ -77,11 +77,12 @@ class TubePrior {
   // tube margins, where SignedDistance leaves the gap filled (the tubes, fitted to the backs of
   // the fingers, are extrapolated sideways and often overlap): a slab cleft_width wide about the
   // surface halfway between the two tubes (where p's distances to both tube surfaces are equal),
-  // within a margin plus half the width of both surfaces, in the slabs of used tubes of both
-  // fingers, distal to the web (the proximal bones' first kWebFraction), where the skeleton part
-  // nearest to p is a bone of one of them. > 0 inside the slab (half the width minus p's distance
-  // to the halfway surface), falling to -cleft_width / 2 at twice that distance; kNotCarved
-  // elsewhere or when cleft_width is 0. The mesher applies it only where no sample is near.
+  // within a margin plus half the width of both surfaces (outside them or inside), in the slabs of
+  // used tubes of both fingers, distal to the web (the proximal bones' first kWebFraction), where
+  // the skeleton part nearest to p is a bone of one of them. > 0 inside the slab (half the width
+  // minus p's distance to the halfway surface), falling to -cleft_width / 2 at twice that distance;
+  // kNotCarved elsewhere or when cleft_width is 0. The mesher applies it only where no sample is
+  // near.
   double CleftDistance(const Eigen::Vector3d& p) const;
 
   const std::vector<TubeFit>& fits() const { return fits_; }  // every bone tried
