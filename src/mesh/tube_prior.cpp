@@ -248,12 +248,9 @@ double TubePrior::SignedDistance(const Eigen::Vector3d& p) const {
     const Segment& seg = parts_[s];
     if (seg.fit < 0) continue;
     const TubeFit& f = fits_[seg.fit];
-    const Eigen::Vector3d x = p - f.a;
-    const double t = x.dot(f.u) / f.length;
+    const double t = f.Along(p);
     if (t < 0 || t > 1) continue;
-    const Eigen::Vector2d c = f.c0 + t * f.c1;
-    const double rho = (Eigen::Vector2d(f.e1.dot(x), f.e2.dot(x)) - c).norm();
-    const double d = rho - f.radius - params_.margin;
+    const double d = f.AxisDistance(p, t) - f.radius - params_.margin;
     if (d <= 0) return kNotCarved;  // inside a tube (with its margin): never carved
     best = best == kNotCarved ? d : std::min(best, d);
     digits |= 1 << f.digit;
@@ -279,12 +276,9 @@ double TubePrior::CleftDistance(const Eigen::Vector3d& p) const {
   for (const Segment& seg : parts_) {
     if (seg.fit < 0) continue;
     const TubeFit& f = fits_[seg.fit];
-    const Eigen::Vector3d x = p - f.a;
-    const double t = x.dot(f.u) / f.length;
+    const double t = f.Along(p);
     if (t < (f.bone == 0 ? kWebFraction : 0) || t > 1) continue;
-    const Eigen::Vector2d c = f.c0 + t * f.c1;
-    const double rho = (Eigen::Vector2d(f.e1.dot(x), f.e2.dot(x)) - c).norm();
-    surface[f.digit] = std::min(surface[f.digit], rho - f.radius);
+    surface[f.digit] = std::min(surface[f.digit], f.AxisDistance(p, t) - f.radius);
   }
   int pair = -1;  // the first digit of the neighbouring pair whose cleft holds p
   double off_halfway = 0;

@@ -61,6 +61,13 @@ struct TubeFit {
     const Eigen::Vector2d c = c0 + t * c1;
     return a + t * length * u + c.x() * e1 + c.y() * e2;
   }
+  // p's t: its slab is 0 <= t <= 1.
+  double Along(const Eigen::Vector3d& p) const { return (p - a).dot(u) / length; }
+  // p's distance to the fitted axis, t = Along(p).
+  double AxisDistance(const Eigen::Vector3d& p, double t) const {
+    const Eigen::Vector3d x = p - a;
+    return (Eigen::Vector2d(e1.dot(x), e2.dot(x)) - (c0 + t * c1)).norm();
+  }
 };
 
 class TubePrior {

@@ -45,15 +45,16 @@
 //     the nearest part of the hand; only samples within their tube's radius + margin keep the
 //     tube from carving near them; and between neighbouring fingers closer than two margins,
 //     which that leaves joined, a cleft tube_cleft_width_mm wide halfway between their tubes,
-//     distal of the web, held back only by a sample inside it), or (palm_prior, with joints) beyond the palm's plausible
-//     thickness from its seen side (mesh/palm_prior.h: palm_max_thickness x the index-pinky MCP
-//     span, 1.5 x that at the wrist, receding at the palm's edges and toward digits folded under
-//     it; and, when 90 % of the cameras stand on one side of the palm, below the underside of a
-//     slab palm_thickness x the span thick under the seen back). The masks carve the unseen
-//     palm's bulge beside the hand; the free space the webs between the fingers that the cameras
-//     saw the table through; the tubes the curtain under the fingers that no camera saw, and the
-//     gaps between fingers that MVS bridged; the palm prior the bulge under a raised or curled
-//     palm that no view sees past, and the fill under a palm lying on the table;
+//     distal of the web, held back only by a sample inside it), or (palm_prior, with joints)
+//     beyond the palm's plausible thickness from its seen side (mesh/palm_prior.h:
+//     palm_max_thickness x the index-pinky MCP span, 1.5 x that at the wrist, receding at the
+//     palm's edges and toward digits folded under it; and, when 90 % of the cameras stand on
+//     one side of the palm, below the underside of a slab palm_thickness x the span thick under the
+//     seen back). The masks carve the unseen palm's bulge beside the hand; the free space the webs
+//     between the fingers that the cameras saw the table through; the tubes the curtain under the
+//     fingers that no camera saw, and the gaps between fingers that MVS bridged; the palm prior the
+//     bulge under a raised or curled palm that no view sees past, and the fill under a palm lying
+//     on the table;
 //  6. topology on the grid (mesh/grid_topology.h): the largest inside component only, cavities
 //     filled, then the inside grown from its deepest voxel by simple voxels only, deepest first:
 //     what the growth cannot add without closing a loop is set outside, so every handle is cut
